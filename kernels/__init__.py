@@ -1,0 +1,7 @@
+"""Taichi code only: fields, device functions and kernels of the foraging world."""
+
+from . import codes
+from .backend import ARCHES, ArchUnavailable, current_arch, init
+from .world import World
+
+__all__ = ["ARCHES", "ArchUnavailable", "World", "codes", "current_arch", "init"]

@@ -1,0 +1,93 @@
+"""Integer codes shared by the kernels and the Python side.
+
+Plain Python ints: kernels read them as compile-time constants, Python uses them
+to fill and decode fields.
+"""
+
+# Robot state (field `state`).
+SEARCHING = 0
+APPROACHING = 1
+HOMING = 2
+
+# Controllers: which in-kernel search logic a run compiles.
+CTRL_CRW = 0
+CTRL_LEVY = 1
+CTRL_OPIGA = 2
+CTRL_LAS = 3
+CTRL_SCAAM = 4
+
+# OPI-GA strategies (index into the behaviour PMF).
+FORWARD = 0
+CIRCULAR = 1
+CORRELATED = 2
+N_STRATEGIES = 3
+
+# LAS phase.
+LAS_TRAVEL = 0
+LAS_DWELL = 1
+
+# Event bits OR-ed into the per-robot `events` field between syncs.
+EV_PICKUP = 1
+EV_DROP = 2
+EV_COLLISION = 4
+EV_ENCOUNTER = 8
+EV_ENERGY_OUT = 16
+EV_STRATEGY_END = 32
+EV_RUN_DONE = 64
+EV_ARRIVED = 128
+
+# Random streams: one per kind of draw, so draws never share a counter.
+S_CRW = 1
+S_AVOID = 2
+S_RESAMPLE_WINDOW = 3
+S_RESAMPLE_ENERGY = 4
+S_RESAMPLE_FIND = 5
+S_CIRCLE_DIR = 6
+S_LEVY_LEN = 7
+S_LEVY_DIR = 8
+S_LAS_TARGET = 9
+S_SCAAM_TIE = 10
+S_BLOCKED = 11
+
+# Float parameters (field `fp`), index -> meaning. Filled by opiga_ti.simulator.
+FP_DT = 0  # s
+FP_RADIUS = 1  # m
+FP_SENSOR_RANGE = 2  # m, from the body surface
+FP_AVOID_DIST = 3  # m, a reading under this triggers a turn
+FP_COLLISION_DIST = 4  # m
+FP_CAMERA_RANGE = 5  # m, centre to object
+FP_CAMERA_COS = 6  # cos(half field of view)
+FP_PICKUP_DIST = 7  # m, centre to object centre
+FP_LED_RANGE = 8  # m, centre to centre
+FP_NEST_X = 9
+FP_NEST_Y = 10
+FP_NEST_R = 11
+FP_CELL = 12  # m, obstacle grid cell
+FP_CRW_AHEAD = 13  # probability of keeping the heading
+FP_LEVY_MU = 14
+FP_LEVY_MIN = 15  # m
+FP_LEVY_MAX = 16  # m
+FP_BOOST = 17  # OPI-GA multiplicative boost (1.2)
+FP_PMF_STEP = 18  # OPI-GA end-of-strategy step (0.02)
+FP_LAS_A = 19
+FP_LAS_B = 20
+FP_LAS_CELL = 21  # m
+FP_SCAAM_CELL = 22  # m
+FP_SCAAM_DECAY = 23  # factor per mark interval
+FP_ALPHA_COLLECT = 24
+FP_ALPHA_COLLISION = 25
+FP_SIDE = 26  # m, arena side
+N_FP = 27
+
+# Integer parameters (field `ip`).
+IP_WINDOW = 0  # steps per strategy duration
+IP_CRW_EVERY = 1  # steps between CRW decisions
+IP_AVOID_HOLD = 2  # steps steering stays suspended after an avoidance turn
+IP_ENCOUNTERS_ON = 3  # 0 or 1
+IP_LAS_CELLS = 4  # cells per side
+IP_LAS_DWELL = 5  # steps
+IP_LAS_TIMEOUT = 6  # steps
+IP_SCAAM_CELLS = 7  # cells per side
+IP_SCAAM_EVERY = 8  # steps between marks / decisions
+IP_GRID_N = 9  # obstacle grid cells per side in use
+N_IP = 10

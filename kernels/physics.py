@@ -1,0 +1,321 @@
+"""The per-robot physics of one time step, written once for both schedules.
+
+A step has three phases; each reads only what earlier phases (or steps) wrote,
+so the fused schedule (serial over robots) and the per-step schedule (parallel
+over robots) give the same result:
+
+1. `_func_sense`: proximity rays (walls, buildings, robots), the contact flag
+   (body within the collision distance of an obstacle or robot, so any
+   sensor reading under it is contact too, whatever the heading), LED
+   encounters (onset of a pair within range) with the fitness exchange, SCAAM marks.
+2. `_func_act`: collision counting (rising edge), controller clocks, pickup
+   candidate and claim (lowest robot id wins), camera detection, steering,
+   obstacle avoidance, motion, drop in the nest.
+3. `_func_resolve`: the robot that won its claim takes the object.
+
+Fields are indexed [trial, robot]; positions are metres in the arena frame.
+"""
+
+from .backend import ti
+from .codes import (
+    APPROACHING,
+    CTRL_SCAAM,
+    EV_COLLISION,
+    EV_DROP,
+    EV_ENCOUNTER,
+    EV_PICKUP,
+    FP_ALPHA_COLLECT,
+    FP_ALPHA_COLLISION,
+    FP_AVOID_DIST,
+    FP_CAMERA_COS,
+    FP_CAMERA_RANGE,
+    FP_CELL,
+    FP_COLLISION_DIST,
+    FP_DT,
+    FP_LED_RANGE,
+    FP_NEST_R,
+    FP_NEST_X,
+    FP_NEST_Y,
+    FP_PICKUP_DIST,
+    FP_RADIUS,
+    FP_SENSOR_RANGE,
+    HOMING,
+    IP_AVOID_HOLD,
+    IP_ENCOUNTERS_ON,
+    IP_GRID_N,
+    IP_SCAAM_EVERY,
+    S_AVOID,
+    S_BLOCKED,
+    SEARCHING,
+)
+from .geometry import (
+    SQRT_HALF,
+    _func_clearance,
+    _func_left,
+    _func_ray_circle,
+    _func_right,
+    _func_rotate,
+    _func_trace_static,
+)
+from .rng import _func_uniform
+from .steering import (
+    _func_clock,
+    _func_moved,
+    _func_on_drop,
+    _func_on_pickup,
+    _func_scaam_mark,
+    _func_search,
+)
+
+NO_CLAIM = 2**30
+
+
+@ti.func
+def _func_fitness(w: ti.template(), t, j):
+    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0): the paper's fitness, as printed."""
+    f = w.fp[FP_ALPHA_COLLECT] * ti.cast(w.c_g[t, j], ti.f32)
+    if w.e_g[t, j] > 0:
+        f += w.fp[FP_ALPHA_COLLISION] / ti.cast(w.e_g[t, j], ti.f32)
+    return f
+
+
+@ti.func
+def _func_encounter(w: ti.template(), t, i, j, f_i):
+    """Robot i sees robot j's LED: count it and remember j if fitter than all met so far."""
+    w.encounters[t, i] += 1
+    w.enc_g[t, i] += 1
+    w.events[t, i] |= EV_ENCOUNTER
+    f_j = _func_fitness(w, t, j)
+    if f_j > f_i:
+        w.enc_fit_g[t, i] += 1
+        if f_j > w.mate_f[t, i]:
+            w.mate[t, i] = j
+            w.mate_f[t, i] = f_j
+
+
+@ti.func
+def _func_sense_pair(w: ti.template(), t, i, j, step, p, o_l, o_f, o_r, d_l, d_f, d_r, rd, f_i):
+    """Robot j's effect on robot i's rays, contact and encounters. rd: (left, front, right)."""
+    radius = w.fp[FP_RADIUS]
+    srange = w.fp[FP_SENSOR_RANGE]
+    led = w.fp[FP_LED_RANGE]
+    reach = 2.0 * radius + srange
+    contact = 0
+    q = w.pos[t, j]
+    dv = q - p
+    d2 = dv.dot(dv)
+    if d2 < reach * reach:
+        gap = 2.0 * radius + w.fp[FP_COLLISION_DIST]
+        if d2 < gap * gap:
+            contact = 1
+        rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
+        rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
+        rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
+        if w.ip[IP_ENCOUNTERS_ON] == 1 and d2 < led * led:
+            dp = w.pos_prev[t, j] - w.pos_prev[t, i]
+            if step == 0 or dp.dot(dp) >= led * led:
+                _func_encounter(w, t, i, j, f_i)
+    return rd, contact
+
+
+@ti.func
+def _func_sense_begin(w: ti.template(), t, i):
+    """Ray origins (on the body surface), directions and the static-obstacle readings."""
+    lay = w.layout_of[t]
+    radius = w.fp[FP_RADIUS]
+    srange = w.fp[FP_SENSOR_RANGE]
+    p = w.pos[t, i]
+    d_f = w.dirv[t, i]
+    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
+    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
+    o_l = p + radius * d_l
+    o_f = p + radius * d_f
+    o_r = p + radius * d_r
+    rd = ti.Vector([srange, srange, srange])
+    static_gap = _func_clearance(w, lay, p) - radius
+    if static_gap < srange:
+        rd[0] = _func_trace_static(w, lay, o_l, d_l, srange)
+        rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
+        rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
+    return p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap
+
+
+@ti.func
+def _func_sense_end(w: ti.template(), t, i, step, rd, contact, ctrl: ti.template()):
+    w.reading[t, i, 0] = rd[0]
+    w.reading[t, i, 1] = rd[1]
+    w.reading[t, i, 2] = rd[2]
+    w.contact[t, i] = contact
+    if ti.static(ctrl == CTRL_SCAAM):
+        if step % w.ip[IP_SCAAM_EVERY] == 0:
+            _func_scaam_mark(w, t, i)
+
+
+@ti.func
+def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template()):
+    """Phase 1 with an all-pairs neighbour loop over the trial's n robots."""
+    p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i)
+    f_i = _func_fitness(w, t, i)
+    contact = 1 if static_gap < w.fp[FP_COLLISION_DIST] else 0
+    for j in range(n):
+        if j != i:
+            rd, c = _func_sense_pair(w, t, i, j, step, p, o_l, o_f, o_r, d_l, d_f, d_r, rd, f_i)
+            contact = ti.max(contact, c)
+    _func_sense_end(w, t, i, step, rd, contact, ctrl)
+
+
+@ti.func
+def _func_line_of_sight(w: ti.template(), lay, p, q):
+    """True when no static obstacle lies on the segment p -> q."""
+    dv = q - p
+    dist = dv.norm()
+    free = 1
+    if dist > 1e-6:
+        free = 1 if _func_trace_static(w, lay, p, dv / dist, dist) >= dist - 1e-3 else 0
+    return free
+
+
+@ti.func
+def _func_home_direction(w: ti.template(), lay, p):
+    n = w.ip[IP_GRID_N]
+    inv_h = 1.0 / w.fp[FP_CELL]
+    ix = ti.min(ti.max(ti.cast(ti.floor(p[0] * inv_h), ti.i32), 0), n - 1)
+    iy = ti.min(ti.max(ti.cast(ti.floor(p[1] * inv_h), ti.i32), 0), n - 1)
+    return w.nav[lay, ix, iy]
+
+
+@ti.func
+def _func_avoid_turn(w: ti.template(), t, i, step, rd):
+    """Turn 90 degrees away from the nearer side, 180 when boxed in."""
+    d = w.dirv[t, i]
+    limit = w.fp[FP_AVOID_DIST]
+    left_blocked = rd[0] < limit
+    front_blocked = rd[1] < limit
+    right_blocked = rd[2] < limit
+    if left_blocked and right_blocked and front_blocked:
+        d = -d
+    elif front_blocked or (left_blocked and right_blocked):
+        if rd[0] > rd[2]:
+            d = _func_left(d)
+        elif rd[2] > rd[0]:
+            d = _func_right(d)
+        elif _func_uniform(w.tseed[t], i, step, S_AVOID) < 0.5:
+            d = _func_left(d)
+        else:
+            d = _func_right(d)
+    elif left_blocked:
+        d = _func_right(d)
+    else:
+        d = _func_left(d)
+    w.dirv[t, i] = d
+
+
+@ti.func
+def _func_act(w: ti.template(), t, i, step, ctrl: ti.template()):
+    """Phase 2: counters, object scan and claim, steering, avoidance, motion, drop."""
+    lay = w.layout_of[t]
+    radius = w.fp[FP_RADIUS]
+    state = w.state[t, i]
+
+    contact = w.contact[t, i]
+    if contact == 1 and w.contact_prev[t, i] == 0:
+        w.collisions[t, i] += 1
+        w.e_g[t, i] += 1
+        w.events[t, i] |= EV_COLLISION
+    w.contact_prev[t, i] = contact
+
+    _func_clock(w, t, i, step, ctrl)
+
+    p = w.pos[t, i]
+    d_old = w.dirv[t, i]
+    candidate = -1
+    if state != HOMING:
+        pick2 = w.fp[FP_PICKUP_DIST] * w.fp[FP_PICKUP_DIST]
+        cam_range = w.fp[FP_CAMERA_RANGE]
+        cam2 = cam_range * cam_range
+        cam_cos = w.fp[FP_CAMERA_COS]
+        best_pick = pick2
+        seen = -1
+        best_seen = cam2
+        for o in range(w.n_obj[lay]):
+            if w.taken_by[t, o] < 0:
+                dv = w.obj[lay, o] - p
+                d2 = dv.dot(dv)
+                if d2 < best_pick:
+                    best_pick = d2
+                    candidate = o
+                elif state == SEARCHING and d2 < best_seen:
+                    if dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
+                        best_seen = d2
+                        seen = o
+        if candidate >= 0:
+            ti.atomic_min(w.claim[t, candidate], i)
+        elif seen >= 0:
+            if _func_line_of_sight(w, lay, p, w.obj[lay, seen]) == 1:
+                state = APPROACHING
+                w.target[t, i] = seen
+        if state == APPROACHING and w.taken_by[t, w.target[t, i]] >= 0:
+            state = SEARCHING
+    w.candidate[t, i] = candidate
+    w.state[t, i] = state
+
+    if state == SEARCHING:
+        _func_search(w, t, i, step, ctrl)
+    elif w.avoid_timer[t, i] == 0:
+        goal = ti.Vector([0.0, 0.0])
+        if state == APPROACHING:
+            goal = (w.obj[lay, w.target[t, i]] - p).normalized()
+        else:
+            goal = _func_home_direction(w, lay, p)
+        w.dirv[t, i] = goal
+
+    moved = 0.0
+    if w.dirv[t, i].dot(d_old) > 0.9:
+        rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
+        if ti.min(rd[0], rd[1], rd[2]) < w.fp[FP_AVOID_DIST]:
+            _func_avoid_turn(w, t, i, step, rd)
+            w.avoid_timer[t, i] = w.ip[IP_AVOID_HOLD]
+        else:
+            step_len = w.speed[t, i] * w.fp[FP_DT]
+            new_p = p + step_len * w.dirv[t, i]
+            if _func_clearance(w, lay, new_p) >= radius:
+                w.pos[t, i] = new_p
+                moved = step_len
+            else:
+                d = w.dirv[t, i]
+                if _func_uniform(w.tseed[t], i, step, S_BLOCKED) < 0.5:
+                    w.dirv[t, i] = _func_left(d)
+                else:
+                    w.dirv[t, i] = _func_right(d)
+                w.avoid_timer[t, i] = w.ip[IP_AVOID_HOLD]
+    if w.avoid_timer[t, i] > 0:
+        w.avoid_timer[t, i] -= 1
+    w.pos_prev[t, i] = p
+    _func_moved(w, t, i, moved, ctrl)
+
+    if state == HOMING:
+        nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
+        dn = w.pos[t, i] - nest
+        if dn.dot(dn) < w.fp[FP_NEST_R] * w.fp[FP_NEST_R]:
+            w.collected[t, i] += 1
+            w.c_g[t, i] += 1
+            w.carried[t, i] = -1
+            w.state[t, i] = SEARCHING
+            w.dirv[t, i] = -w.dirv[t, i]
+            w.events[t, i] |= EV_DROP
+            _func_on_drop(w, t, i, step, ctrl)
+
+
+@ti.func
+def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
+    """Phase 3: the lowest-id claimant takes its object and heads home."""
+    o = w.candidate[t, i]
+    if o >= 0:
+        if w.claim[t, o] == i:
+            w.claim[t, o] = NO_CLAIM
+            w.taken_by[t, o] = i
+            w.carried[t, i] = o
+            w.state[t, i] = HOMING
+            w.avoid_timer[t, i] = 0
+            w.events[t, i] |= EV_PICKUP
+            _func_on_pickup(w, t, i, step, w.obj[w.layout_of[t], o], ctrl)

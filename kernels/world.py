@@ -1,0 +1,164 @@
+"""The batched foraging world: Taichi fields for T trials x N robots and the step kernels.
+
+Axis order everywhere: [trial, robot, ...] for robot state, [trial, object]
+for object state, [layout, ix, iy] for obstacle grids (layouts are shared by
+trials through `layout_of`). Fields are allocated once at a capacity and
+reused: kernels take the sizes in use as arguments, so a new run of another
+size does not recompile.
+
+Two schedules run the same `@ti.func` physics (kernels/physics.py):
+- `run_fused(s0, s1, ...)`: one launch for many steps, parallel over trials,
+  each trial's steps and robots serial inside (CPU, many trials);
+- `step_per_robot(step, ...)`: launches per step, parallel over (trial, robot)
+  (GPU, or one huge population).
+"""
+
+from .backend import ti
+from .codes import CTRL_SCAAM, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
+from .physics import NO_CLAIM, _func_act, _func_resolve, _func_sense
+from .steering import _func_scaam_evaporate
+
+
+@ti.data_oriented
+class World:
+    """Fields of one capacity.
+
+    Args:
+        trials: trial capacity T.
+        robots: robots-per-trial capacity N.
+        objects: objects-per-layout capacity O.
+        layouts: layout capacity L.
+        grid: obstacle-grid cells per side G.
+        las_cells: LAS cells (per side squared); 1 when LAS is not used.
+        scaam_cells: SCAAM cells per side; 1 when SCAAM is not used.
+    """
+
+    def __init__(self, trials, robots, objects, layouts, grid, las_cells=1, scaam_cells=1):
+        self.capacity = (trials, robots, objects, layouts, grid, las_cells, scaam_cells)
+        T, N, L, G = trials, robots, layouts, grid  # noqa: N806
+        f32, i32 = ti.f32, ti.i32
+        vec2 = ti.types.vector(2, f32)
+
+        self.fp = ti.field(f32, N_FP)
+        self.ip = ti.field(i32, N_IP)
+
+        self.clr = ti.field(f32, (L, G, G))  # m, conservative clearance
+        self.nav = ti.field(vec2, (L, G, G))  # unit vector towards the nest
+        self.obj = ti.field(vec2, (L, objects))  # m
+        self.n_obj = ti.field(i32, L)
+
+        self.layout_of = ti.field(i32, T)
+        self.tseed = ti.field(ti.u32, T)
+        self.taken_by = ti.field(i32, (T, objects))  # robot id or -1
+        self.claim = ti.field(i32, (T, objects))
+        self.marks = ti.field(f32, (T, scaam_cells, scaam_cells))
+
+        def robot(dtype):
+            return ti.field(dtype, (T, N))
+
+        self.pos = robot(vec2)  # m
+        self.pos_prev = robot(vec2)  # m, before the last move
+        self.dirv = robot(vec2)  # unit heading
+        self.speed = robot(f32)  # m/s
+        self.state = robot(i32)
+        self.carried = robot(i32)
+        self.target = robot(i32)
+        self.candidate = robot(i32)
+        self.avoid_timer = robot(i32)  # steps
+        self.contact = robot(i32)
+        self.contact_prev = robot(i32)
+        self.reading = ti.field(f32, (T, N, 3))  # m: left, front, right
+        self.collected = robot(i32)
+        self.collisions = robot(i32)
+        self.encounters = robot(i32)
+        self.events = robot(i32)
+        # Per-generation counters, reset by the GA at its boundaries.
+        self.c_g = robot(i32)
+        self.e_g = robot(i32)
+        self.enc_g = robot(i32)
+        self.enc_fit_g = robot(i32)
+        self.mate = robot(i32)
+        self.mate_f = robot(f32)
+        # Levy
+        self.run_left = robot(f32)  # m
+        # OPI-GA behaviour
+        self.pmf = ti.field(f32, (T, N, N_STRATEGIES))
+        self.succ = ti.field(i32, (T, N, N_STRATEGIES))
+        self.found = robot(i32)
+        self.found_win = robot(i32)
+        self.energy = robot(f32)
+        self.e0 = robot(f32)
+        self.penalty = robot(f32)  # energy per s
+        self.threshold = robot(i32)
+        self.strategy = robot(i32)
+        self.turn_sign = robot(i32)
+        # LAS
+        self.las_p = ti.field(f32, (T, N, las_cells))
+        self.las_target = robot(i32)
+        self.las_phase = robot(i32)
+        self.las_timer = robot(i32)
+
+    def fits(self, trials, robots, objects, layouts, grid, las_cells, scaam_cells) -> bool:
+        """True when a run of these sizes fits this world's capacity."""
+        cap = self.capacity
+        return (
+            trials <= cap[0]
+            and robots <= cap[1]
+            and objects <= cap[2]
+            and layouts <= cap[3]
+            and grid <= cap[4]
+            and las_cells == cap[5]
+            and scaam_cells == cap[6]
+        )
+
+    @ti.kernel
+    def reset_claims(self, n_trials: ti.i32, n_objects: ti.i32):
+        for t, o in ti.ndrange(n_trials, n_objects):
+            self.claim[t, o] = NO_CLAIM
+
+    @ti.kernel
+    def run_fused(self, s0: ti.i32, s1: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+        """Steps [s0, s1) of n_trials trials with n robots each, parallel over trials."""
+        for t in range(n_trials):
+            for step in range(s0, s1):
+                if ti.static(ctrl == CTRL_SCAAM):
+                    if step > 0 and step % self.ip[IP_SCAAM_EVERY] == 0:
+                        side = self.marks.shape[1]
+                        for cx, cy in ti.ndrange(side, side):
+                            _func_scaam_evaporate(self, t, cx, cy)
+                for i in range(n):
+                    _func_sense(self, t, i, step, n, ctrl)
+                for i in range(n):
+                    _func_act(self, t, i, step, ctrl)
+                for i in range(n):
+                    _func_resolve(self, t, i, step, ctrl)
+
+    @ti.kernel
+    def _evaporate(self, n_trials: ti.i32):
+        side = self.marks.shape[1]
+        for t, cx, cy in ti.ndrange(n_trials, side, side):
+            _func_scaam_evaporate(self, t, cx, cy)
+
+    @ti.kernel
+    def _sense_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+        for t, i in ti.ndrange(n_trials, n):
+            _func_sense(self, t, i, step, n, ctrl)
+
+    @ti.kernel
+    def _act_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+        for t, i in ti.ndrange(n_trials, n):
+            _func_act(self, t, i, step, ctrl)
+
+    @ti.kernel
+    def _resolve_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+        for t, i in ti.ndrange(n_trials, n):
+            _func_resolve(self, t, i, step, ctrl)
+
+    def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0):
+        """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot)."""
+        for step in range(s0, s1):
+            if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
+                self._evaporate(n_trials)
+            self._sense_all(step, n_trials, n, ctrl)
+            self._act_all(step, n_trials, n, ctrl)
+            self._resolve_all(step, n_trials, n, ctrl)

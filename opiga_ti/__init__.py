@@ -1,0 +1,10 @@
+"""opiga-ti: a batched Taichi simulator of OPI-GA and bio-inspired baselines for
+multi-robot foraging (Sylvester & Gini)."""
+
+__version__ = "0.1.0"
+
+from .config import SimConfig  # noqa: E402
+from .errors import ConfigError  # noqa: E402
+from .simulator import SimResult, simulate  # noqa: E402
+
+__all__ = ["ConfigError", "SimConfig", "SimResult", "__version__", "simulate"]

@@ -1,0 +1,266 @@
+"""Run configuration: frozen dataclasses that reject unknown keys and bad values.
+
+Defaults are `../shared/design/model.md`'s (paper Tables 1, 5 and 6 with the
+units repaired); the README's Model section lists each with the paper's wording.
+Every length is in metres, every time in seconds, every speed in m/s.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import typing
+from dataclasses import dataclass, field
+
+from .errors import ConfigError
+from .layouts import ENVIRONMENTS, LayoutSpec
+
+ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
+SCHEDULES = ("auto", "fused", "per_step")
+DEFAULT_LEARNING_TIME_S = {"rn": 20.0, "pl": 30.0, "urban": 50.0}
+
+
+@dataclass(frozen=True)
+class RobotConfig:
+    """Khepera IV-like robot and its sensors."""
+
+    radius_m: float = 0.0704
+    top_speed_mps: float = 0.813
+    baseline_speed_mps: float = 0.4065  # baselines' speed: OPI-GA's mean initial speed
+    sensor_range_m: float = 0.1  # from the body surface
+    avoid_distance_m: float = 0.05  # a reading under this turns the robot
+    collision_distance_m: float = 0.033
+    camera_range_m: float = 0.3
+    camera_half_angle_deg: float = 30.0
+    led_extra_m: float = 0.1  # LED range = 2 radii + this, centre to centre
+    avoid_hold_s: float = 0.5  # goal steering paused after an avoidance turn
+
+
+@dataclass(frozen=True)
+class CrwConfig:
+    interval_s: float = 1.0
+    p_ahead: float = 0.7  # left, right, back share the rest equally
+
+
+@dataclass(frozen=True)
+class LevyConfig:
+    mu: float = 2.0
+    min_run_m: float = 0.1
+    max_run_m: float = 0.0  # 0: the arena side
+
+
+@dataclass(frozen=True)
+class OpigaConfig:
+    """Paper Algorithms 1-2, Table 1 ranges."""
+
+    learning_time_s: float = 0.0  # 0: the environment's default (RN 20, PL 30, Urban 50)
+    strategy_duration_s: float = 25.6
+    speed_bits: int = 8
+    reward_bits: int = 8
+    penalty_bits: int = 8
+    threshold_bits: int = 3
+    speed_max: float = 10.0  # gene range [0, max]; speed = top * gene / 10
+    reward_max: float = 30.0
+    penalty_max: float = 5.0  # energy per s
+    threshold_max: float = 5.0
+    mutation_rate: float = 0.2
+    boost: float = 1.2
+    pmf_step: float = 0.02
+    alpha_collect: float = 2.0
+    alpha_collision: float = 1.0
+    encounters: bool = True  # False: no LED exchange at all
+
+
+@dataclass(frozen=True)
+class LasConfig:
+    cells_per_side: int = 5
+    reward_a: float = 0.1
+    penalty_b: float = 0.02
+    dwell_s: float = 25.6
+    travel_timeout_s: float = 25.6
+
+
+@dataclass(frozen=True)
+class ScaamConfig:
+    cells_per_side: int = 20
+    half_life_s: float = 60.0
+    mark_interval_s: float = 1.0
+
+
+@dataclass(frozen=True)
+class SimConfig:
+    """One batch of trials: environment, algorithm, population, duration, seeds."""
+
+    env: str = "rn"
+    env_seed: int = 11
+    regenerate_layout: bool = False  # a new layout per trial (seeded by the trial seed)
+    algorithm: str = "crw"
+    n_robots: int = 10
+    n_trials: int = 20
+    duration_s: float = 600.0
+    dt_s: float = 0.032
+    seed: int = 0
+    trace_every: int = 0  # steps between trace frames; 0 = no trace
+    schedule: str = "auto"
+    grid_cell_m: float = 0.01
+    layout: LayoutSpec = field(default_factory=LayoutSpec)
+    robot: RobotConfig = field(default_factory=RobotConfig)
+    crw: CrwConfig = field(default_factory=CrwConfig)
+    levy: LevyConfig = field(default_factory=LevyConfig)
+    opiga: OpigaConfig = field(default_factory=OpigaConfig)
+    las: LasConfig = field(default_factory=LasConfig)
+    scaam: ScaamConfig = field(default_factory=ScaamConfig)
+
+    def __post_init__(self):
+        validate(self)
+
+    @property
+    def n_steps(self) -> int:
+        return steps(self.duration_s, self.dt_s)
+
+    @property
+    def learning_time(self) -> float:
+        """Generation duration (s) in use."""
+        return self.opiga.learning_time_s or DEFAULT_LEARNING_TIME_S[self.env]
+
+    def replace(self, **changes) -> SimConfig:
+        return dataclasses.replace(self, **changes)
+
+
+def steps(seconds: float, dt_s: float) -> int:
+    """Whole time steps in a duration (at least one)."""
+    return max(1, int(round(seconds / dt_s)))
+
+
+def _positive(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+        raise ConfigError(f"{name} must be positive, got {value!r}")
+
+
+def _non_negative(name, value):
+    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+        raise ConfigError(f"{name} must be >= 0, got {value!r}")
+
+
+def _probability(name, value):
+    if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+        raise ConfigError(f"{name} must lie in [0, 1], got {value!r}")
+
+
+def validate(c: SimConfig) -> None:
+    """Range checks across the whole config; raises ConfigError naming the field."""
+    if c.env not in ENVIRONMENTS:
+        raise ConfigError(f"unknown environment {c.env!r}; choose one of {', '.join(ENVIRONMENTS)}")
+    if c.algorithm not in ALGORITHMS:
+        raise ConfigError(
+            f"unknown algorithm {c.algorithm!r}; choose one of {', '.join(ALGORITHMS)}"
+        )
+    if c.schedule not in SCHEDULES:
+        raise ConfigError(f"unknown schedule {c.schedule!r}; choose one of {', '.join(SCHEDULES)}")
+    for name in ("n_robots", "n_trials"):
+        value = getattr(c, name)
+        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
+            raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+    for name in ("duration_s", "dt_s", "grid_cell_m"):
+        _positive(name, getattr(c, name))
+    if not isinstance(c.trace_every, int) or c.trace_every < 0:
+        raise ConfigError(f"trace_every must be an integer >= 0, got {c.trace_every!r}")
+    r = c.robot
+    for name in (
+        "radius_m",
+        "top_speed_mps",
+        "sensor_range_m",
+        "avoid_distance_m",
+        "collision_distance_m",
+        "camera_range_m",
+        "camera_half_angle_deg",
+    ):
+        _positive(f"robot.{name}", getattr(r, name))
+    for name in ("baseline_speed_mps", "led_extra_m", "avoid_hold_s"):
+        _non_negative(f"robot.{name}", getattr(r, name))
+    if r.baseline_speed_mps > r.top_speed_mps:
+        raise ConfigError("robot.baseline_speed_mps exceeds robot.top_speed_mps")
+    _positive("crw.interval_s", c.crw.interval_s)
+    _probability("crw.p_ahead", c.crw.p_ahead)
+    if c.levy.mu <= 1.0:
+        raise ConfigError(f"levy.mu must exceed 1, got {c.levy.mu!r}")
+    _positive("levy.min_run_m", c.levy.min_run_m)
+    _non_negative("levy.max_run_m", c.levy.max_run_m)
+    g = c.opiga
+    _non_negative("opiga.learning_time_s", g.learning_time_s)
+    _positive("opiga.strategy_duration_s", g.strategy_duration_s)
+    for name in ("speed_bits", "reward_bits", "penalty_bits", "threshold_bits"):
+        bits = getattr(g, name)
+        if not isinstance(bits, int) or not 2 <= bits <= 30:
+            raise ConfigError(f"opiga.{name} must be an integer in 2..30, got {bits!r}")
+    for name in ("speed_max", "reward_max", "penalty_max", "threshold_max"):
+        _non_negative(f"opiga.{name}", getattr(g, name))
+    _probability("opiga.mutation_rate", g.mutation_rate)
+    _positive("opiga.boost", g.boost)
+    _non_negative("opiga.pmf_step", g.pmf_step)
+    if not isinstance(c.las.cells_per_side, int) or c.las.cells_per_side < 2:
+        raise ConfigError(
+            f"las.cells_per_side must be an integer >= 2, got {c.las.cells_per_side!r}"
+        )
+    _probability("las.reward_a", c.las.reward_a)
+    _probability("las.penalty_b", c.las.penalty_b)
+    _positive("las.dwell_s", c.las.dwell_s)
+    _positive("las.travel_timeout_s", c.las.travel_timeout_s)
+    if not isinstance(c.scaam.cells_per_side, int) or c.scaam.cells_per_side < 2:
+        raise ConfigError(
+            f"scaam.cells_per_side must be an integer >= 2, got {c.scaam.cells_per_side!r}"
+        )
+    _positive("scaam.half_life_s", c.scaam.half_life_s)
+    _positive("scaam.mark_interval_s", c.scaam.mark_interval_s)
+
+
+def _coerce(name: str, kind, value):
+    """Check a TOML/CLI value against a dataclass field's type."""
+    if kind in (float, "float"):
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ConfigError(f"{name} must be a number, got {value!r}")
+        return float(value)
+    if kind in (int, "int"):
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise ConfigError(f"{name} must be an integer, got {value!r}")
+        return value
+    if kind in (bool, "bool"):
+        if not isinstance(value, bool):
+            raise ConfigError(f"{name} must be true or false, got {value!r}")
+        return value
+    if kind in (str, "str"):
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} must be a string, got {value!r}")
+        return value
+    raise ConfigError(f"{name} cannot be set from a config file")
+
+
+def merge(base, overrides: dict, prefix: str = ""):
+    """A copy of dataclass `base` with `overrides` (nested dicts for sections) applied.
+
+    Raises:
+        ConfigError: an unknown key, a section given a scalar, or a wrongly typed value.
+    """
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a table")
+    hints = typing.get_type_hints(type(base))
+    names = {f.name for f in dataclasses.fields(base)}
+    changes = {}
+    for key, value in overrides.items():
+        full = f"{prefix}{key}"
+        if key not in names:
+            raise ConfigError(f"unknown config key {full!r}")
+        current = getattr(base, key)
+        if dataclasses.is_dataclass(current):
+            changes[key] = merge(current, value, prefix=f"{full}.")
+        else:
+            changes[key] = _coerce(full, hints[key], value)
+    try:
+        return dataclasses.replace(base, **changes)
+    except TypeError as exc:  # pragma: no cover - guarded by the name check
+        raise ConfigError(str(exc)) from None
+
+
+def to_dict(c) -> dict:
+    """A nested plain dict of a config (for manifests and TOML round trips)."""
+    return dataclasses.asdict(c)

@@ -1,0 +1,84 @@
+"""Cell-based baselines (paper section 4.1); their source papers were not available,
+so the rules are interpretations (README, Model section).
+
+- LAS, learning-automata search (after Yang et al.): each robot keeps a
+  probability vector over a grid of cells, travels to a sampled cell, searches
+  it with a CRW for the dwell time; a find in the cell rewards it
+  (p_i += a (1 - p_i), others x (1 - a)), an empty dwell penalises it (linear
+  reward-penalty: p_i x (1 - b), others b / (r - 1) + (1 - b) p_j).
+- SCAAM, inverted pheromone (after Kuyucu et al.): one shared grid of visit marks
+  per trial, one mark per robot per mark interval in its cell, evaporation
+  with a half-life, and each decision turns to the 4-neighbour cell with the
+  fewest marks.
+
+Both run in kernels/steering.py; here are their start states and the numpy
+twins of the LAS updates used by the tests.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..kernels import codes
+from .base import Controller
+
+
+def las_reward(p: np.ndarray, cell: int, a: float) -> np.ndarray:
+    """Linear reward of `cell` in probability vector(s) p (..., cells)."""
+    out = p * (1.0 - a)
+    out[..., cell] = p[..., cell] + a * (1.0 - p[..., cell])
+    return out
+
+
+def las_penalty(p: np.ndarray, cell: int, b: float) -> np.ndarray:
+    """Linear penalty of `cell`: mass b moves evenly to the other cells."""
+    r = p.shape[-1]
+    out = b / (r - 1) + (1.0 - b) * p
+    out[..., cell] = (1.0 - b) * p[..., cell]
+    return out
+
+
+class LearningAutomataSearch(Controller):
+    name = "las"
+    code = codes.CTRL_LAS
+    state_keys = ("las_p",)
+
+    def __init__(self, config):
+        super().__init__(config)
+        self.las_cells = config.las.cells_per_side**2
+
+    def start(self, batch, initial_state):
+        super().start(batch, initial_state)
+        self.check_state(initial_state, batch)
+        if initial_state:
+            p = np.asarray(initial_state["las_p"], dtype=np.float32)
+        else:
+            p = np.full((*batch.shape, self.las_cells), 1.0 / self.las_cells)
+        batch.set("las_p", p)
+        batch.set("las_phase", codes.LAS_TRAVEL)
+        batch.set("las_timer", 0)
+
+    def export_state(self, batch):
+        return {"las_p": batch.get("las_p")}
+
+
+class Scaam(Controller):
+    name = "scaam"
+    code = codes.CTRL_SCAAM
+    state_keys = ("marks",)
+
+    def __init__(self, config):
+        super().__init__(config)
+        self.scaam_cells = config.scaam.cells_per_side
+
+    def start(self, batch, initial_state):
+        super().start(batch, initial_state)
+        self.check_state(initial_state, batch)
+        shape = (batch.n_trials, self.scaam_cells, self.scaam_cells)
+        marks = np.zeros(shape, dtype=np.float32)
+        if initial_state:
+            marks = np.asarray(initial_state["marks"], dtype=np.float32)
+        batch.set_trial("marks", marks)
+
+    def export_state(self, batch):
+        return {"marks": batch.get_trial("marks")}

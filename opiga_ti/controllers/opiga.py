@@ -1,0 +1,230 @@
+"""OPI-GA (Sylvester & Gini), paper sections 3.1-3.2.
+
+The behaviour component (Algorithm 2: energy, the strategy PMF, the 1.2
+boosts, the naive-Bayes switch, the +-0.02 end-of-strategy update) reacts to
+per-step events, so it runs in the kernels (kernels/steering.py,
+`_func_opiga_*`). The GA component (Algorithm 1) runs here, in numpy, across
+every robot of every trial at once, at each learning-time boundary:
+
+- chromosome: four genes, each its own bit string (speed, reward, penalty,
+  encounter threshold; paper Table 1 ranges), uniform random initial bits;
+- fitness F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0), as printed;
+- the mate is the fittest robot met this generation that was fitter than the
+  robot at the encounter (kept by the kernels); none -> its own chromosome;
+- per-gene single-point crossover, the first child (own bits before the cut,
+  the mate's after it); then each bit flips with `mutation_rate`.
+
+Bits are (trials, robots, bits) uint8 arrays, most significant bit first.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from ..kernels import codes
+from ..rng import uniform
+from .base import Controller
+
+GENES = ("speed", "reward", "penalty", "threshold")
+_S_INIT, _S_CUT, _S_MUTATE = 1000, 2000, 3000  # stream bases, far from the kernels' streams
+
+
+def gene_bits(config) -> dict[str, int]:
+    g = config.opiga
+    return {
+        "speed": g.speed_bits,
+        "reward": g.reward_bits,
+        "penalty": g.penalty_bits,
+        "threshold": g.threshold_bits,
+    }
+
+
+def gene_max(config) -> dict[str, float]:
+    g = config.opiga
+    return {
+        "speed": g.speed_max,
+        "reward": g.reward_max,
+        "penalty": g.penalty_max,
+        "threshold": g.threshold_max,
+    }
+
+
+def decode(bits: np.ndarray, lo: float, hi: float) -> np.ndarray:
+    """Gene value lo + (hi - lo) * int / (2^b - 1) of (..., b) bit arrays (MSB first)."""
+    b = bits.shape[-1]
+    weights = 2 ** np.arange(b - 1, -1, -1, dtype=np.int64)
+    as_int = (bits.astype(np.int64) * weights).sum(axis=-1)
+    return lo + (hi - lo) * as_int / (2**b - 1)
+
+
+def encode(value: np.ndarray, lo: float, hi: float, b: int) -> np.ndarray:
+    """Nearest b-bit string (..., b) of a value in [lo, hi]; the inverse of `decode`."""
+    value = np.asarray(value, dtype=np.float64)
+    as_int = np.rint((value - lo) / (hi - lo) * (2**b - 1)).astype(np.int64)
+    shifts = np.arange(b - 1, -1, -1)
+    return ((as_int[..., None] >> shifts) & 1).astype(np.uint8)
+
+
+def fitness(c_g: np.ndarray, e_g: np.ndarray, a1: float = 2.0, a2: float = 1.0) -> np.ndarray:
+    """F = a1 c_g + a2 / e_g if e_g != 0 else a1 c_g (paper section 3.1)."""
+    c_g = np.asarray(c_g, dtype=np.float64)
+    e_g = np.asarray(e_g, dtype=np.float64)
+    return a1 * c_g + np.where(e_g != 0, a2 / np.where(e_g != 0, e_g, 1.0), 0.0)
+
+
+def crossover_first_child(own: np.ndarray, mate: np.ndarray, cut: np.ndarray) -> np.ndarray:
+    """Own bits before the cut, the mate's from the cut on.
+
+    Args:
+        own, mate: (..., b) bit arrays.
+        cut: (...) ints in 1..b-1.
+    """
+    b = own.shape[-1]
+    before = np.arange(b) < np.asarray(cut)[..., None]
+    return np.where(before, own, mate).astype(np.uint8)
+
+
+def mutate(bits: np.ndarray, u: np.ndarray, rate: float) -> np.ndarray:
+    """Flip each bit whose uniform draw u (same shape) is below `rate`."""
+    return np.where(u < rate, 1 - bits, bits).astype(np.uint8)
+
+
+def pick_mates(bits: np.ndarray, mate: np.ndarray) -> np.ndarray:
+    """Each robot's mate chromosome: bits[t, mate[t, i]], or its own where mate < 0.
+
+    Args:
+        bits: (T, N, b); mate: (T, N) robot ids or -1.
+    """
+    t_idx = np.arange(bits.shape[0])[:, None]
+    own = np.arange(bits.shape[1])[None, :]
+    return bits[t_idx, np.where(mate >= 0, mate, own)]
+
+
+class OpiGA(Controller):
+    """Online progressive-improvement GA; see the module docstring."""
+
+    name = "opiga"
+    code = codes.CTRL_OPIGA
+    state_keys = ("speed", "reward", "penalty", "threshold", "pmf", "succ")
+
+    def __init__(self, config):
+        super().__init__(config)
+        self.bits_per_gene = gene_bits(config)
+        self.max_per_gene = gene_max(config)
+        self.generation_steps = max(1, int(round(config.learning_time / config.dt_s)))
+        self.bits: dict[str, np.ndarray] = {}
+        self.generation = 0
+        self._log: list[pd.DataFrame] = []
+
+    # -- GA operators on the whole batch
+    def _draws(self, batch, counter, stream_base, size):
+        seeds = batch.seeds[:, None, None]
+        robots = np.arange(batch.n_robots)[None, :, None]
+        streams = stream_base + np.arange(size)[None, None, :]
+        return uniform(seeds, robots, counter, streams)
+
+    def _apply_genes(self, batch) -> None:
+        """Decoded genes drive speed, energy and threshold from now on."""
+        v = {g: decode(self.bits[g], 0.0, self.max_per_gene[g]) for g in GENES}
+        top = self.config.robot.top_speed_mps
+        speed_max = self.max_per_gene["speed"] or 1.0
+        batch.set("speed", top * v["speed"] / speed_max)
+        batch.set("e0", v["reward"])
+        batch.set("energy", v["reward"])
+        batch.set("penalty", v["penalty"])
+        batch.set("threshold", np.floor(v["threshold"] + 1e-9).astype(np.int32))
+        for name in ("c_g", "e_g", "enc_g", "enc_fit_g"):
+            batch.set(name, 0)
+        batch.set("mate", -1)
+        batch.set("mate_f", -1.0)
+
+    def start(self, batch, initial_state):
+        self.check_state(initial_state, batch)
+        self.generation = 0
+        self._log = []
+        if initial_state:
+            self.bits = {g: np.asarray(initial_state[g], dtype=np.uint8).copy() for g in GENES}
+            pmf = np.asarray(initial_state["pmf"], dtype=np.float32)
+            succ = np.asarray(initial_state["succ"], dtype=np.int32)
+        else:
+            self.bits = {}
+            for k, g in enumerate(GENES):
+                u = self._draws(batch, 0, _S_INIT + 100 * k, self.bits_per_gene[g])
+                self.bits[g] = (u < 0.5).astype(np.uint8)
+            pmf = np.full((*batch.shape, codes.N_STRATEGIES), 1.0 / codes.N_STRATEGIES)
+            succ = np.zeros((*batch.shape, codes.N_STRATEGIES), dtype=np.int32)
+        batch.set("pmf", pmf)
+        batch.set("succ", succ)
+        batch.set("found", succ.sum(axis=-1))
+        self._apply_genes(batch)
+
+    def sync_steps(self, n_steps):
+        return list(range(self.generation_steps, n_steps, self.generation_steps))
+
+    def _record(self, batch, step, complete):
+        get = batch.get
+        c_g, e_g = get("c_g"), get("e_g")
+        g = self.config.opiga
+        pos = get("pos")
+        pmf = get("pmf")
+        decoded = {k: decode(self.bits[k], 0.0, self.max_per_gene[k]) for k in GENES}
+        trial_idx, robot_idx = np.meshgrid(
+            np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij"
+        )
+        frame = {
+            "trial": trial_idx.ravel(),
+            "robot": robot_idx.ravel(),
+            "generation": np.full(trial_idx.size, self.generation),
+            "time_s": np.full(trial_idx.size, step * self.config.dt_s),
+            "complete": np.full(trial_idx.size, complete),
+        }
+        for k in GENES:
+            frame[f"gene_{k}"] = decoded[k].ravel()
+        frame.update(
+            fitness=fitness(c_g, e_g, g.alpha_collect, g.alpha_collision).ravel(),
+            c_g=c_g.ravel(),
+            e_g=e_g.ravel(),
+            encounters=get("enc_g").ravel(),
+            encounters_fitter=get("enc_fit_g").ravel(),
+            mate=get("mate").ravel(),
+            pmf_forward=pmf[..., codes.FORWARD].ravel(),
+            pmf_circular=pmf[..., codes.CIRCULAR].ravel(),
+            pmf_correlated=pmf[..., codes.CORRELATED].ravel(),
+            strategy=get("strategy").ravel(),
+            energy=get("energy").ravel(),
+            x=pos[..., 0].ravel(),
+            y=pos[..., 1].ravel(),
+            collected=get("collected").ravel(),
+        )
+        self._log.append(pd.DataFrame(frame))
+
+    def on_sync(self, batch, step):
+        self._record(batch, step, complete=True)
+        mate = batch.get("mate")
+        rate = self.config.opiga.mutation_rate
+        counter = self.generation + 1
+        for k, g in enumerate(GENES):
+            b = self.bits_per_gene[g]
+            own = self.bits[g]
+            cut = 1 + np.minimum(
+                (self._draws(batch, counter, _S_CUT + k, 1)[..., 0] * (b - 1)).astype(np.int64),
+                b - 2,
+            )
+            child = crossover_first_child(own, pick_mates(own, mate), cut)
+            u = self._draws(batch, counter, _S_MUTATE + 100 * k, b)
+            self.bits[g] = mutate(child, u, rate)
+        self.generation += 1
+        self._apply_genes(batch)
+
+    def finish(self, batch, step):
+        self._record(batch, step, complete=(step % self.generation_steps == 0))
+
+    def export_state(self, batch):
+        state = {g: self.bits[g].copy() for g in GENES}
+        state["pmf"] = batch.get("pmf")
+        state["succ"] = batch.get("succ")
+        return state
+
+    def log(self):
+        return pd.concat(self._log, ignore_index=True) if self._log else None

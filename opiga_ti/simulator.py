@@ -1,0 +1,466 @@
+"""Run a batch of trials: layouts -> world fields -> kernels, with the controller's
+Python half at its sync steps. `simulate(config)` is the public entry point.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+import pandas as pd
+
+from . import kernels
+from .config import SimConfig, steps
+from .controllers import REGISTRY
+from .errors import ConfigError
+from .geometry import clearance_grid, home_direction_grid
+from .layouts import Layout, generate_layout
+from .rng import trial_seeds, uniform
+
+codes = kernels.codes
+_S_START_HEADING = 900
+PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
+
+
+def _pow2(n: int, least: int = 1) -> int:
+    return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
+
+
+# ---------------------------------------------------------------- layouts and grids
+_GRID_CACHE: dict = {}
+
+
+def layout_grids(layout: Layout, cell_m: float, radius_m: float):
+    """(clearance (G, G), home direction (G, G, 2)) of a layout, cached."""
+    key = (layout.to_json(), cell_m, radius_m)
+    if key not in _GRID_CACHE:
+        if len(_GRID_CACHE) > 64:
+            _GRID_CACHE.clear()
+        clr = clearance_grid(layout, cell_m)
+        _GRID_CACHE[key] = (clr, home_direction_grid(layout, clr, cell_m, radius_m))
+    return _GRID_CACHE[key]
+
+
+def start_positions(
+    layout: Layout, clearance: np.ndarray, n: int, radius: float, cell: float, gap: float
+):
+    """(n, 2) start points in hexagonal rings around the nest centre, `gap` (m) apart, all free.
+
+    Raises:
+        ConfigError: when n robots do not fit in the arena's free space.
+    """
+    spacing = 2.0 * radius + gap
+    cx, cy = layout.nest_xy
+    g = clearance.shape[0]
+    points = []
+    ring = 0
+    while len(points) < n:
+        if ring * spacing > layout.side_m:
+            raise ConfigError(
+                f"cannot place {n} robots in the {layout.env} arena (side {layout.side_m} m): "
+                f"only {len(points)} fit"
+            )
+        if ring == 0:
+            candidates = [(cx, cy)]
+        else:
+            candidates = []
+            corners = [(math.cos(math.pi / 3 * k), math.sin(math.pi / 3 * k)) for k in range(7)]
+            for k in range(6):
+                (ax, ay), (bx, by) = corners[k], corners[k + 1]
+                for s in range(ring):
+                    f = s / ring
+                    candidates.append(
+                        (
+                            cx + ring * spacing * (ax + f * (bx - ax)),
+                            cy + ring * spacing * (ay + f * (by - ay)),
+                        )
+                    )
+        for x, y in candidates:
+            ix, iy = int(x / cell), int(y / cell)
+            if 0 <= ix < g and 0 <= iy < g and clearance[ix, iy] >= radius:
+                points.append((x, y))
+                if len(points) == n:
+                    break
+        ring += 1
+    return np.array(points, dtype=np.float32)
+
+
+# ---------------------------------------------------------------- the batch context
+_WORLDS: dict = {}
+
+
+def get_world(capacity: tuple) -> kernels.World:
+    """A World of this capacity, reused across runs so kernels compile once."""
+    if capacity not in _WORLDS:
+        _WORLDS[capacity] = kernels.World(*capacity)
+    return _WORLDS[capacity]
+
+
+class Batch:
+    """The run in progress: its world, sizes and seeds, and numpy access to fields.
+
+    `get(name)` returns a copy of the in-use block [:T, :N, ...] of a robot
+    field; `set(name, values)` writes it (values broadcast to that block).
+    """
+
+    def __init__(self, world, config: SimConfig, seeds: np.ndarray):
+        self.world = world
+        self.config = config
+        self.seeds = seeds.astype(np.uint32)
+        self.n_trials = len(seeds)
+        self.n_robots = config.n_robots
+        self.shape = (self.n_trials, self.n_robots)
+
+    def get(self, name: str) -> np.ndarray:
+        return getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots].copy()
+
+    def set(self, name: str, values) -> None:
+        f = getattr(self.world, name)
+        full = f.to_numpy()
+        block = full[: self.n_trials, : self.n_robots]
+        block[...] = np.broadcast_to(np.asarray(values, dtype=full.dtype), block.shape)
+        f.from_numpy(full)
+
+    def get_trial(self, name: str) -> np.ndarray:
+        return getattr(self.world, name).to_numpy()[: self.n_trials].copy()
+
+    def set_trial(self, name: str, values) -> None:
+        f = getattr(self.world, name)
+        full = f.to_numpy()
+        full[: self.n_trials] = values
+        f.from_numpy(full)
+
+
+@dataclass
+class SimResult:
+    """What a batch of trials produced.
+
+    Attributes:
+        trials: one row per trial (collected, collisions, encounters, ...).
+        robots: one row per (trial, robot).
+        generations: OPI-GA per-robot, per-generation log, else None.
+        trace: trial, robot, step, x, y, heading, state every `trace_every` steps, else None.
+        end_state: the controller's learned state per trial (for a follow-on run).
+        layouts: the layouts used (one, or one per trial).
+        timing: seconds in kernels and on the Python side.
+    """
+
+    trials: pd.DataFrame
+    robots: pd.DataFrame
+    generations: pd.DataFrame | None
+    trace: pd.DataFrame | None
+    end_state: dict
+    layouts: list
+    timing: dict = field(default_factory=dict)
+
+
+def _fill_params(world, config: SimConfig, layout: Layout, grid_n: int) -> None:
+    r = config.robot
+    dt = config.dt_s
+    fp = np.zeros(codes.N_FP, dtype=np.float32)
+    fp[codes.FP_DT] = dt
+    fp[codes.FP_RADIUS] = r.radius_m
+    fp[codes.FP_SENSOR_RANGE] = r.sensor_range_m
+    fp[codes.FP_AVOID_DIST] = r.avoid_distance_m
+    fp[codes.FP_COLLISION_DIST] = r.collision_distance_m
+    fp[codes.FP_CAMERA_RANGE] = r.camera_range_m
+    fp[codes.FP_CAMERA_COS] = math.cos(math.radians(r.camera_half_angle_deg))
+    fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
+    fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
+    fp[codes.FP_NEST_X], fp[codes.FP_NEST_Y] = layout.nest_xy
+    fp[codes.FP_NEST_R] = layout.nest_radius_m
+    fp[codes.FP_CELL] = config.grid_cell_m
+    fp[codes.FP_CRW_AHEAD] = config.crw.p_ahead
+    fp[codes.FP_LEVY_MU] = config.levy.mu
+    fp[codes.FP_LEVY_MIN] = config.levy.min_run_m
+    fp[codes.FP_LEVY_MAX] = config.levy.max_run_m or layout.side_m
+    fp[codes.FP_BOOST] = config.opiga.boost
+    fp[codes.FP_PMF_STEP] = config.opiga.pmf_step
+    fp[codes.FP_LAS_A] = config.las.reward_a
+    fp[codes.FP_LAS_B] = config.las.penalty_b
+    fp[codes.FP_LAS_CELL] = layout.side_m / config.las.cells_per_side
+    fp[codes.FP_SCAAM_CELL] = layout.side_m / config.scaam.cells_per_side
+    fp[codes.FP_SCAAM_DECAY] = 0.5 ** (config.scaam.mark_interval_s / config.scaam.half_life_s)
+    fp[codes.FP_ALPHA_COLLECT] = config.opiga.alpha_collect
+    fp[codes.FP_ALPHA_COLLISION] = config.opiga.alpha_collision
+    fp[codes.FP_SIDE] = layout.side_m
+    ip = np.zeros(codes.N_IP, dtype=np.int32)
+    ip[codes.IP_WINDOW] = steps(config.opiga.strategy_duration_s, dt)
+    ip[codes.IP_CRW_EVERY] = steps(config.crw.interval_s, dt)
+    ip[codes.IP_AVOID_HOLD] = int(round(r.avoid_hold_s / dt))
+    ip[codes.IP_ENCOUNTERS_ON] = int(config.opiga.encounters)
+    ip[codes.IP_LAS_CELLS] = config.las.cells_per_side
+    ip[codes.IP_LAS_DWELL] = steps(config.las.dwell_s, dt)
+    ip[codes.IP_LAS_TIMEOUT] = steps(config.las.travel_timeout_s, dt)
+    ip[codes.IP_SCAAM_CELLS] = config.scaam.cells_per_side
+    ip[codes.IP_SCAAM_EVERY] = steps(config.scaam.mark_interval_s, dt)
+    ip[codes.IP_GRID_N] = grid_n
+    world.fp.from_numpy(fp)
+    world.ip.from_numpy(ip)
+
+
+def make_layouts(config: SimConfig, seeds: np.ndarray) -> list[Layout]:
+    """One layout shared by all trials, or one per trial when `regenerate_layout`."""
+    if config.regenerate_layout:
+        return [generate_layout(config.env, int(s), config.layout) for s in seeds]
+    return [generate_layout(config.env, config.env_seed, config.layout)]
+
+
+def resolve_schedule(config: SimConfig, arch: str) -> str:
+    if config.schedule != "auto":
+        return config.schedule
+    if arch != "cpu" or config.n_robots >= PER_STEP_MIN_ROBOTS:
+        return "per_step"
+    return "fused"
+
+
+def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
+    """Write every robot, object and layout field for step 0."""
+    T, N = batch.shape  # noqa: N806
+    cap_t, cap_n, cap_o, cap_l, cap_g = world.capacity[:5]
+    clr = np.full((cap_l, cap_g, cap_g), -1.0, dtype=np.float32)
+    nav = np.zeros((cap_l, cap_g, cap_g, 2), dtype=np.float32)
+    obj = np.zeros((cap_l, cap_o, 2), dtype=np.float32)
+    n_obj = np.zeros(cap_l, dtype=np.int32)
+    for k, (layout, (c, h)) in enumerate(zip(layouts, grids, strict=True)):
+        g = c.shape[0]
+        clr[k, :g, :g] = c
+        nav[k, :g, :g] = h
+        obj[k, : len(layout.objects)] = layout.objects
+        n_obj[k] = len(layout.objects)
+    world.clr.from_numpy(clr)
+    world.nav.from_numpy(nav)
+    world.obj.from_numpy(obj)
+    world.n_obj.from_numpy(n_obj)
+
+    layout_of = np.zeros(cap_t, dtype=np.int32)
+    layout_of[:T] = np.arange(T) if len(layouts) > 1 else 0
+    world.layout_of.from_numpy(layout_of)
+    seeds = np.zeros(cap_t, dtype=np.uint32)
+    seeds[:T] = batch.seeds
+    world.tseed.from_numpy(seeds)
+    world.taken_by.fill(-1)
+    world.reset_claims(cap_t, cap_o)
+    world.marks.fill(0.0)
+
+    pos = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
+    for t in range(T):
+        pos[t, :N] = starts[layout_of[t]]
+    world.pos.from_numpy(pos)
+    world.pos_prev.from_numpy(pos)
+    angle = 2 * np.pi * uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, _S_START_HEADING)
+    dirv = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
+    dirv[:T, :N, 0] = np.cos(angle)
+    dirv[:T, :N, 1] = np.sin(angle)
+    dirv[T:, :, 0] = 1.0
+    dirv[:, N:, 0] = 1.0
+    world.dirv.from_numpy(dirv)
+    for name in (
+        "state",
+        "avoid_timer",
+        "contact",
+        "contact_prev",
+        "collected",
+        "collisions",
+        "encounters",
+        "events",
+        "c_g",
+        "e_g",
+        "enc_g",
+        "enc_fit_g",
+        "found",
+        "found_win",
+        "strategy",
+        "las_phase",
+        "las_timer",
+        "las_target",
+        "succ",
+        "threshold",
+    ):
+        getattr(world, name).fill(0)
+    for name in ("carried", "target", "candidate", "mate"):
+        getattr(world, name).fill(-1)
+    for name in ("run_left", "energy", "e0", "penalty", "speed", "reading"):
+        getattr(world, name).fill(0.0)
+    world.turn_sign.fill(1)
+    world.mate_f.fill(-1.0)
+    world.pmf.fill(1.0 / codes.N_STRATEGIES)
+    world.las_p.fill(0.0)
+
+
+def simulate(
+    config: SimConfig,
+    *,
+    seeds: np.ndarray | None = None,
+    initial_state: dict | None = None,
+    arch: str = "cpu",
+    threads: int | None = None,
+    progress=None,
+) -> SimResult:
+    """Run `config.n_trials` trials of one configuration, batched in one world.
+
+    Args:
+        config: what to run.
+        seeds: (n_trials,) uint32 trial seeds; default `trial_seeds(config.seed, (), n)`.
+        initial_state: the controller's learned state per trial (from a previous
+            run's `end_state`), or None for a fresh start.
+        arch: Taichi backend ("cpu", "cuda", "vulkan").
+        threads: CPU threads (None: all).
+        progress: optional callable(steps_done) called after each kernel segment.
+    Returns:
+        A SimResult.
+    """
+    kernels.init(arch, threads)
+    if seeds is None:
+        seeds = trial_seeds(config.seed, (), config.n_trials)
+    seeds = np.asarray(seeds, dtype=np.uint32)
+    if seeds.shape != (config.n_trials,):
+        raise ConfigError(f"expected {config.n_trials} trial seeds, got {seeds.shape}")
+    controller = REGISTRY[config.algorithm](config)
+    layouts = make_layouts(config, seeds)
+    r = config.robot.radius_m
+    grids = [layout_grids(lay, config.grid_cell_m, r) for lay in layouts]
+    starts = [
+        start_positions(
+            lay, c, config.n_robots, r, config.grid_cell_m, config.robot.collision_distance_m + 0.01
+        )
+        for lay, (c, _) in zip(layouts, grids, strict=True)
+    ]
+    grid_n = grids[0][0].shape[0]
+    capacity = (
+        _pow2(config.n_trials),
+        _pow2(config.n_robots, 4),
+        _pow2(max(len(lay.objects) for lay in layouts), 8),
+        _pow2(len(layouts)),
+        64 * math.ceil(grid_n / 64),
+        controller.las_cells,
+        controller.scaam_cells,
+    )
+    world = get_world(capacity)
+    batch = Batch(world, config, seeds)
+    _reset_world(world, batch, layouts, grids, starts, config)
+    _fill_params(world, config, layouts[0], grid_n)
+    controller.start(batch, initial_state)
+
+    n_steps = config.n_steps
+    schedule = resolve_schedule(config, arch)
+    code = controller.code
+    scaam_every = steps(config.scaam.mark_interval_s, config.dt_s)
+    sync = set(controller.sync_steps(n_steps))
+    k = config.trace_every
+    if k:
+        sync |= set(range(k, n_steps, k))
+    sync = sorted(s for s in sync if 0 < s < n_steps) + [n_steps]
+    frames = []
+
+    def capture(step):
+        pos, dirv, state = batch.get("pos"), batch.get("dirv"), batch.get("state")
+        t_idx, r_idx = np.meshgrid(
+            np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij"
+        )
+        frames.append(
+            pd.DataFrame(
+                {
+                    "trial": t_idx.ravel(),
+                    "robot": r_idx.ravel(),
+                    "step": step,
+                    "x": pos[..., 0].ravel(),
+                    "y": pos[..., 1].ravel(),
+                    "heading": np.arctan2(dirv[..., 1], dirv[..., 0]).ravel(),
+                    "state": state.ravel(),
+                }
+            )
+        )
+
+    kernel_s = 0.0
+    t_start = time.perf_counter()
+    if k:
+        capture(0)
+    s0 = 0
+    for s1 in sync:
+        t0 = time.perf_counter()
+        if schedule == "fused":
+            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, code)
+        else:
+            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, code, scaam_every)
+        kernels.backend.ti.sync()
+        kernel_s += time.perf_counter() - t0
+        if progress is not None:
+            progress(s1 - s0)
+        if s1 < n_steps:
+            if k and s1 % k == 0:
+                capture(s1)
+            if s1 in set(controller.sync_steps(n_steps)):
+                controller.on_sync(batch, s1)
+        s0 = s1
+    if k:
+        capture(n_steps)
+    controller.finish(batch, n_steps)
+    total_s = time.perf_counter() - t_start
+
+    robots = _robot_table(batch, config)
+    trials = _trial_table(robots, batch, config, layouts)
+    return SimResult(
+        trials=trials,
+        robots=robots,
+        generations=controller.log(),
+        trace=pd.concat(frames, ignore_index=True) if frames else None,
+        end_state=controller.export_state(batch),
+        layouts=layouts,
+        timing={
+            "kernel_s": kernel_s,
+            "python_s": total_s - kernel_s,
+            "total_s": total_s,
+            "robot_steps": batch.n_trials * batch.n_robots * n_steps,
+            "schedule": schedule,
+        },
+    )
+
+
+def _robot_table(batch: Batch, config: SimConfig) -> pd.DataFrame:
+    t_idx, r_idx = np.meshgrid(np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij")
+    pos = batch.get("pos")
+    return pd.DataFrame(
+        {
+            "trial": t_idx.ravel(),
+            "robot": r_idx.ravel(),
+            "collected": batch.get("collected").ravel(),
+            "collisions": batch.get("collisions").ravel(),
+            "encounters": batch.get("encounters").ravel(),
+            "carrying": (batch.get("carried") >= 0).ravel(),
+            "x": pos[..., 0].ravel(),
+            "y": pos[..., 1].ravel(),
+        }
+    )
+
+
+def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) -> pd.DataFrame:
+    per = robots.groupby("trial")[["collected", "collisions", "encounters", "carrying"]].sum()
+    taken = batch.get_trial("taken_by")
+    n_obj = np.array(
+        [len(layouts[t if len(layouts) > 1 else 0].objects) for t in range(batch.n_trials)]
+    )
+    taken_count = np.array([(taken[t, : n_obj[t]] >= 0).sum() for t in range(batch.n_trials)])
+    return pd.DataFrame(
+        {
+            "trial": np.arange(batch.n_trials),
+            "seed": batch.seeds.astype(np.int64),
+            "env": config.env,
+            "env_seed": [
+                int(layouts[t].env_seed) if len(layouts) > 1 else config.env_seed
+                for t in range(batch.n_trials)
+            ],
+            "algorithm": config.algorithm,
+            "population": config.n_robots,
+            "arena_side_m": config.layout.side_m,
+            "duration_s": config.duration_s,
+            "collected": per["collected"].to_numpy(),
+            "collisions": per["collisions"].to_numpy(),
+            "encounters": per["encounters"].to_numpy(),
+            "carrying_at_end": per["carrying"].to_numpy(),
+            "objects_taken": taken_count,
+            "objects": n_obj,
+        }
+    )
