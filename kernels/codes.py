@@ -77,7 +77,8 @@ FP_SCAAM_DECAY = 23  # factor per mark interval
 FP_ALPHA_COLLECT = 24
 FP_ALPHA_COLLISION = 25
 FP_SIDE = 26  # m, arena side
-N_FP = 27
+FP_INV_CELL = 27  # 1 / FP_CELL
+N_FP = 28
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration
@@ -91,3 +92,8 @@ IP_SCAAM_CELLS = 7  # cells per side
 IP_SCAAM_EVERY = 8  # steps between marks / decisions
 IP_GRID_N = 9  # obstacle grid cells per side in use
 N_IP = 10
+
+# Benchmark-only switches that compile a phase out (kernels take them as templates).
+ABLATE_RAYS = 1  # no static-obstacle ray tracing
+ABLATE_PAIRS = 2  # no robot-robot loop (rays, contact, encounters)
+ABLATE_OBJECTS = 4  # no object scan (pickup, camera)

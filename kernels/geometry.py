@@ -7,7 +7,7 @@ of the cell (the distance field is 1-Lipschitz). Negative inside obstacles.
 """
 
 from .backend import ti
-from .codes import FP_CELL, IP_GRID_N
+from .codes import FP_INV_CELL, IP_GRID_N
 
 SQRT_HALF = 0.70710678
 
@@ -15,11 +15,19 @@ SQRT_HALF = 0.70710678
 @ti.func
 def _func_clearance(w: ti.template(), lay, p):
     """Conservative free distance (m) from point p (vec2, m) to any static obstacle."""
-    n = w.ip[IP_GRID_N]
-    inv_h = 1.0 / w.fp[FP_CELL]
-    ix = ti.min(ti.max(ti.cast(ti.floor(p[0] * inv_h), ti.i32), 0), n - 1)
-    iy = ti.min(ti.max(ti.cast(ti.floor(p[1] * inv_h), ti.i32), 0), n - 1)
+    ix, iy = _func_cell(w, p)
     return w.clr[lay, ix, iy]
+
+
+@ti.func
+def _func_cell(w: ti.template(), p):
+    """Obstacle-grid cell (ix, iy) of a point, clamped to the grid."""
+    n = w.ip[IP_GRID_N] - 1
+    inv_h = w.fp[FP_INV_CELL]
+    # Truncation is floor for x >= 0; anything below 0 clamps to cell 0 either way.
+    ix = ti.min(ti.max(ti.cast(p[0] * inv_h, ti.i32), 0), n)
+    iy = ti.min(ti.max(ti.cast(p[1] * inv_h, ti.i32), 0), n)
+    return ix, iy
 
 
 @ti.func
@@ -30,7 +38,7 @@ def _func_trace_static(w: ti.template(), lay, origin, direction, max_dist):
     conservative margin.
     """
     t = 0.0
-    for _ in range(32):
+    for _ in range(8):
         c = _func_clearance(w, lay, origin + t * direction)
         if c < 1e-3:
             break

@@ -18,6 +18,9 @@ Fields are indexed [trial, robot]; positions are metres in the arena frame.
 
 from .backend import ti
 from .codes import (
+    ABLATE_OBJECTS,
+    ABLATE_PAIRS,
+    ABLATE_RAYS,
     APPROACHING,
     CTRL_SCAAM,
     EV_COLLISION,
@@ -29,7 +32,6 @@ from .codes import (
     FP_AVOID_DIST,
     FP_CAMERA_COS,
     FP_CAMERA_RANGE,
-    FP_CELL,
     FP_COLLISION_DIST,
     FP_DT,
     FP_LED_RANGE,
@@ -42,7 +44,6 @@ from .codes import (
     HOMING,
     IP_AVOID_HOLD,
     IP_ENCOUNTERS_ON,
-    IP_GRID_N,
     IP_SCAAM_EVERY,
     S_AVOID,
     S_BLOCKED,
@@ -50,6 +51,7 @@ from .codes import (
 )
 from .geometry import (
     SQRT_HALF,
+    _func_cell,
     _func_clearance,
     _func_left,
     _func_ray_circle,
@@ -80,11 +82,12 @@ def _func_fitness(w: ti.template(), t, j):
 
 
 @ti.func
-def _func_encounter(w: ti.template(), t, i, j, f_i):
+def _func_encounter(w: ti.template(), t, i, j):
     """Robot i sees robot j's LED: count it and remember j if fitter than all met so far."""
     w.encounters[t, i] += 1
     w.enc_g[t, i] += 1
     w.events[t, i] |= EV_ENCOUNTER
+    f_i = _func_fitness(w, t, i)
     f_j = _func_fitness(w, t, j)
     if f_j > f_i:
         w.enc_fit_g[t, i] += 1
@@ -94,32 +97,28 @@ def _func_encounter(w: ti.template(), t, i, j, f_i):
 
 
 @ti.func
-def _func_sense_pair(w: ti.template(), t, i, j, step, p, o_l, o_f, o_r, d_l, d_f, d_r, rd, f_i):
-    """Robot j's effect on robot i's rays, contact and encounters. rd: (left, front, right)."""
+def _func_sense_near(w: ti.template(), t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd):
+    """Robot j (centre q, squared distance d2 < (2 r + range)^2) against robot i:
+    its rays, contact and LED encounter. rd: i's (left, front, right) readings so far."""
     radius = w.fp[FP_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     led = w.fp[FP_LED_RANGE]
-    reach = 2.0 * radius + srange
     contact = 0
-    q = w.pos[t, j]
-    dv = q - p
-    d2 = dv.dot(dv)
-    if d2 < reach * reach:
-        gap = 2.0 * radius + w.fp[FP_COLLISION_DIST]
-        if d2 < gap * gap:
-            contact = 1
-        rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
-        rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
-        rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
-        if w.ip[IP_ENCOUNTERS_ON] == 1 and d2 < led * led:
-            dp = w.pos_prev[t, j] - w.pos_prev[t, i]
-            if step == 0 or dp.dot(dp) >= led * led:
-                _func_encounter(w, t, i, j, f_i)
+    gap = 2.0 * radius + w.fp[FP_COLLISION_DIST]
+    if d2 < gap * gap:
+        contact = 1
+    rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
+    rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
+    rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
+    if w.ip[IP_ENCOUNTERS_ON] == 1 and d2 < led * led:
+        dp = w.pos_prev[t, j] - w.pos_prev[t, i]
+        if step == 0 or dp.dot(dp) >= led * led:
+            _func_encounter(w, t, i, j)
     return rd, contact
 
 
 @ti.func
-def _func_sense_begin(w: ti.template(), t, i):
+def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
     """Ray origins (on the body surface), directions and the static-obstacle readings."""
     lay = w.layout_of[t]
     radius = w.fp[FP_RADIUS]
@@ -133,7 +132,7 @@ def _func_sense_begin(w: ti.template(), t, i):
     o_r = p + radius * d_r
     rd = ti.Vector([srange, srange, srange])
     static_gap = _func_clearance(w, lay, p) - radius
-    if static_gap < srange:
+    if not ti.static(ablate & ABLATE_RAYS) and static_gap < srange:
         rd[0] = _func_trace_static(w, lay, o_l, d_l, srange)
         rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
         rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
@@ -152,16 +151,88 @@ def _func_sense_end(w: ti.template(), t, i, step, rd, contact, ctrl: ti.template
 
 
 @ti.func
-def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template()):
-    """Phase 1 with an all-pairs neighbour loop over the trial's n robots."""
-    p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i)
-    f_i = _func_fitness(w, t, i)
+def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti.template()):
+    """Phase 1 for one robot, with an all-pairs loop over the trial's n robots."""
+    p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, ablate)
     contact = 1 if static_gap < w.fp[FP_COLLISION_DIST] else 0
-    for j in range(n):
-        if j != i:
-            rd, c = _func_sense_pair(w, t, i, j, step, p, o_l, o_f, o_r, d_l, d_f, d_r, rd, f_i)
+    reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
+    reach2 = reach * reach
+    for j in range(0 if ti.static(ablate & ABLATE_PAIRS) else n):
+        q = w.pos[t, j]
+        dv = q - p
+        d2 = dv.dot(dv)
+        if d2 < reach2 and j != i:
+            rd, c = _func_sense_near(w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd)
             contact = ti.max(contact, c)
     _func_sense_end(w, t, i, step, rd, contact, ctrl)
+
+
+@ti.func
+def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate: ti.template()):
+    """Phase 1 for all n robots of trial t, each pair visited once (fused schedule).
+
+    Gives exactly `_func_sense` for every robot: readings and contact are
+    min / max accumulations, and each robot still meets its partners in
+    ascending id order (pairs (a, i) with a < i come first, then (i, b)).
+    """
+    for i in range(n):
+        p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, ablate)
+        w.reading[t, i, 0] = rd[0]
+        w.reading[t, i, 1] = rd[1]
+        w.reading[t, i, 2] = rd[2]
+        w.contact[t, i] = 1 if static_gap < w.fp[FP_COLLISION_DIST] else 0
+    radius = w.fp[FP_RADIUS]
+    reach = 2.0 * radius + w.fp[FP_SENSOR_RANGE]
+    reach2 = reach * reach
+    for a in range(0 if ti.static(ablate & ABLATE_PAIRS) else n):
+        p = w.pos[t, a]
+        for b in range(a + 1, n):
+            q = w.pos[t, b]
+            dv = q - p
+            d2 = dv.dot(dv)
+            if d2 < reach2:
+                _func_sense_pair_into(w, t, a, b, step, p, q, d2)
+                _func_sense_pair_into(w, t, b, a, step, q, p, d2)
+    for i in range(n):
+        _func_sense_end(
+            w,
+            t,
+            i,
+            step,
+            ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]]),
+            w.contact[t, i],
+            ctrl,
+        )
+
+
+@ti.func
+def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
+    """`_func_sense_near` for robot i at p against j at q, accumulated into i's fields."""
+    radius = w.fp[FP_RADIUS]
+    d_f = w.dirv[t, i]
+    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
+    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
+    rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
+    rd, c = _func_sense_near(
+        w,
+        t,
+        i,
+        j,
+        step,
+        q,
+        d2,
+        p + radius * d_l,
+        p + radius * d_f,
+        p + radius * d_r,
+        d_l,
+        d_f,
+        d_r,
+        rd,
+    )
+    w.reading[t, i, 0] = rd[0]
+    w.reading[t, i, 1] = rd[1]
+    w.reading[t, i, 2] = rd[2]
+    w.contact[t, i] = ti.max(w.contact[t, i], c)
 
 
 @ti.func
@@ -177,10 +248,7 @@ def _func_line_of_sight(w: ti.template(), lay, p, q):
 
 @ti.func
 def _func_home_direction(w: ti.template(), lay, p):
-    n = w.ip[IP_GRID_N]
-    inv_h = 1.0 / w.fp[FP_CELL]
-    ix = ti.min(ti.max(ti.cast(ti.floor(p[0] * inv_h), ti.i32), 0), n - 1)
-    iy = ti.min(ti.max(ti.cast(ti.floor(p[1] * inv_h), ti.i32), 0), n - 1)
+    ix, iy = _func_cell(w, p)
     return w.nav[lay, ix, iy]
 
 
@@ -211,7 +279,7 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 
 @ti.func
-def _func_act(w: ti.template(), t, i, step, ctrl: ti.template()):
+def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.template()):
     """Phase 2: counters, object scan and claim, steering, avoidance, motion, drop."""
     lay = w.layout_of[t]
     radius = w.fp[FP_RADIUS]
@@ -237,7 +305,8 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template()):
         best_pick = pick2
         seen = -1
         best_seen = cam2
-        for o in range(w.n_obj[lay]):
+        n_scan = w.n_obj[lay] if w.n_left[t] > 0 else 0
+        for o in range(0 if ti.static(ablate & ABLATE_OBJECTS) else n_scan):
             if w.taken_by[t, o] < 0:
                 dv = w.obj[lay, o] - p
                 d2 = dv.dot(dv)
@@ -299,6 +368,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template()):
         if dn.dot(dn) < w.fp[FP_NEST_R] * w.fp[FP_NEST_R]:
             w.collected[t, i] += 1
             w.c_g[t, i] += 1
+            w.drop_step[t, w.carried[t, i]] = step
             w.carried[t, i] = -1
             w.state[t, i] = SEARCHING
             w.dirv[t, i] = -w.dirv[t, i]
@@ -314,6 +384,8 @@ def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
         if w.claim[t, o] == i:
             w.claim[t, o] = NO_CLAIM
             w.taken_by[t, o] = i
+            ti.atomic_sub(w.n_left[t], 1)
+            w.pickups[t, i] += 1
             w.carried[t, i] = o
             w.state[t, i] = HOMING
             w.avoid_timer[t, i] = 0

@@ -15,7 +15,7 @@ Two schedules run the same `@ti.func` physics (kernels/physics.py):
 
 from .backend import ti
 from .codes import CTRL_SCAAM, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
-from .physics import NO_CLAIM, _func_act, _func_resolve, _func_sense
+from .physics import NO_CLAIM, _func_act, _func_resolve, _func_sense, _func_sense_trial
 from .steering import _func_scaam_evaporate
 
 
@@ -51,6 +51,8 @@ class World:
         self.tseed = ti.field(ti.u32, T)
         self.taken_by = ti.field(i32, (T, objects))  # robot id or -1
         self.claim = ti.field(i32, (T, objects))
+        self.drop_step = ti.field(i32, (T, objects))  # step it reached the nest, or -1
+        self.n_left = ti.field(i32, T)  # objects not yet taken
         self.marks = ti.field(f32, (T, scaam_cells, scaam_cells))
 
         def robot(dtype):
@@ -69,6 +71,7 @@ class World:
         self.contact_prev = robot(i32)
         self.reading = ti.field(f32, (T, N, 3))  # m: left, front, right
         self.collected = robot(i32)
+        self.pickups = robot(i32)
         self.collisions = robot(i32)
         self.encounters = robot(i32)
         self.events = robot(i32)
@@ -117,7 +120,15 @@ class World:
             self.claim[t, o] = NO_CLAIM
 
     @ti.kernel
-    def run_fused(self, s0: ti.i32, s1: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+    def run_fused(
+        self,
+        s0: ti.i32,
+        s1: ti.i32,
+        n_trials: ti.i32,
+        n: ti.i32,
+        ctrl: ti.template(),
+        ablate: ti.template(),
+    ):
         """Steps [s0, s1) of n_trials trials with n robots each, parallel over trials."""
         for t in range(n_trials):
             for step in range(s0, s1):
@@ -126,10 +137,9 @@ class World:
                         side = self.marks.shape[1]
                         for cx, cy in ti.ndrange(side, side):
                             _func_scaam_evaporate(self, t, cx, cy)
+                _func_sense_trial(self, t, step, n, ctrl, ablate)
                 for i in range(n):
-                    _func_sense(self, t, i, step, n, ctrl)
-                for i in range(n):
-                    _func_act(self, t, i, step, ctrl)
+                    _func_act(self, t, i, step, ctrl, ablate)
                 for i in range(n):
                     _func_resolve(self, t, i, step, ctrl)
 
@@ -140,25 +150,29 @@ class World:
             _func_scaam_evaporate(self, t, cx, cy)
 
     @ti.kernel
-    def _sense_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+    def _sense_all(
+        self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template(), ablate: ti.template()
+    ):
         for t, i in ti.ndrange(n_trials, n):
-            _func_sense(self, t, i, step, n, ctrl)
+            _func_sense(self, t, i, step, n, ctrl, ablate)
 
     @ti.kernel
-    def _act_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+    def _act_all(
+        self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template(), ablate: ti.template()
+    ):
         for t, i in ti.ndrange(n_trials, n):
-            _func_act(self, t, i, step, ctrl)
+            _func_act(self, t, i, step, ctrl, ablate)
 
     @ti.kernel
     def _resolve_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
         for t, i in ti.ndrange(n_trials, n):
             _func_resolve(self, t, i, step, ctrl)
 
-    def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0):
+    def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
         """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot)."""
         for step in range(s0, s1):
             if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
                 self._evaporate(n_trials)
-            self._sense_all(step, n_trials, n, ctrl)
-            self._act_all(step, n_trials, n, ctrl)
+            self._sense_all(step, n_trials, n, ctrl, ablate)
+            self._act_all(step, n_trials, n, ctrl, ablate)
             self._resolve_all(step, n_trials, n, ctrl)

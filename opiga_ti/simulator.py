@@ -21,7 +21,14 @@ from .rng import trial_seeds, uniform
 
 codes = kernels.codes
 _S_START_HEADING = 900
-PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
+PER_STEP_MIN_ROBOTS = 256
+REPORT_TIMES_S = (
+    10,
+    30,
+    60,
+    150,
+    300,
+)  # collections are also reported at these times  # auto schedule: per-step launches from this population up
 
 
 def _pow2(n: int, least: int = 1) -> int:
@@ -172,6 +179,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, grid_n: int) -> None:
     fp[codes.FP_NEST_X], fp[codes.FP_NEST_Y] = layout.nest_xy
     fp[codes.FP_NEST_R] = layout.nest_radius_m
     fp[codes.FP_CELL] = config.grid_cell_m
+    fp[codes.FP_INV_CELL] = 1.0 / config.grid_cell_m
     fp[codes.FP_CRW_AHEAD] = config.crw.p_ahead
     fp[codes.FP_LEVY_MU] = config.levy.mu
     fp[codes.FP_LEVY_MIN] = config.levy.min_run_m
@@ -238,10 +246,12 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
     layout_of = np.zeros(cap_t, dtype=np.int32)
     layout_of[:T] = np.arange(T) if len(layouts) > 1 else 0
     world.layout_of.from_numpy(layout_of)
+    world.n_left.from_numpy(n_obj[layout_of])
     seeds = np.zeros(cap_t, dtype=np.uint32)
     seeds[:T] = batch.seeds
     world.tseed.from_numpy(seeds)
     world.taken_by.fill(-1)
+    world.drop_step.fill(-1)
     world.reset_claims(cap_t, cap_o)
     world.marks.fill(0.0)
 
@@ -263,6 +273,7 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
         "contact",
         "contact_prev",
         "collected",
+        "pickups",
         "collisions",
         "encounters",
         "events",
@@ -290,27 +301,18 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
     world.las_p.fill(0.0)
 
 
-def simulate(
+def prepare(
     config: SimConfig,
     *,
     seeds: np.ndarray | None = None,
     initial_state: dict | None = None,
     arch: str = "cpu",
     threads: int | None = None,
-    progress=None,
-) -> SimResult:
-    """Run `config.n_trials` trials of one configuration, batched in one world.
+):
+    """Build (or reuse) the world for a run and write its step-0 state.
 
-    Args:
-        config: what to run.
-        seeds: (n_trials,) uint32 trial seeds; default `trial_seeds(config.seed, (), n)`.
-        initial_state: the controller's learned state per trial (from a previous
-            run's `end_state`), or None for a fresh start.
-        arch: Taichi backend ("cpu", "cuda", "vulkan").
-        threads: CPU threads (None: all).
-        progress: optional callable(steps_done) called after each kernel segment.
     Returns:
-        A SimResult.
+        (batch, controller): the Batch (with `.world` and `.layouts`) and the started controller.
     """
     kernels.init(arch, threads)
     if seeds is None:
@@ -342,13 +344,45 @@ def simulate(
     batch = Batch(world, config, seeds)
     _reset_world(world, batch, layouts, grids, starts, config)
     _fill_params(world, config, layouts[0], grid_n)
+    batch.layouts = layouts
     controller.start(batch, initial_state)
+    return batch, controller
 
+
+def simulate(
+    config: SimConfig,
+    *,
+    seeds: np.ndarray | None = None,
+    initial_state: dict | None = None,
+    arch: str = "cpu",
+    threads: int | None = None,
+    progress=None,
+    ablate: int = 0,
+) -> SimResult:
+    """Run `config.n_trials` trials of one configuration, batched in one world.
+
+    Args:
+        config: what to run.
+        seeds: (n_trials,) uint32 trial seeds; default `trial_seeds(config.seed, (), n)`.
+        initial_state: the controller's learned state per trial (from a previous
+            run's `end_state`), or None for a fresh start.
+        arch: Taichi backend ("cpu", "cuda", "vulkan").
+        threads: CPU threads (None: all).
+        progress: optional callable(steps_done) called after each kernel segment.
+        ablate: benchmark only: `kernels.codes.ABLATE_*` bits that skip physics phases.
+    Returns:
+        A SimResult.
+    """
+    batch, controller = prepare(
+        config, seeds=seeds, initial_state=initial_state, arch=arch, threads=threads
+    )
+    world, layouts = batch.world, batch.layouts
     n_steps = config.n_steps
     schedule = resolve_schedule(config, arch)
     code = controller.code
     scaam_every = steps(config.scaam.mark_interval_s, config.dt_s)
-    sync = set(controller.sync_steps(n_steps))
+    controller_sync = set(controller.sync_steps(n_steps))
+    sync = set(controller_sync)
     k = config.trace_every
     if k:
         sync |= set(range(k, n_steps, k))
@@ -382,9 +416,9 @@ def simulate(
     for s1 in sync:
         t0 = time.perf_counter()
         if schedule == "fused":
-            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, code)
+            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, code, ablate)
         else:
-            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, code, scaam_every)
+            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, code, scaam_every, ablate)
         kernels.backend.ti.sync()
         kernel_s += time.perf_counter() - t0
         if progress is not None:
@@ -392,7 +426,7 @@ def simulate(
         if s1 < n_steps:
             if k and s1 % k == 0:
                 capture(s1)
-            if s1 in set(controller.sync_steps(n_steps)):
+            if s1 in controller_sync:
                 controller.on_sync(batch, s1)
         s0 = s1
     if k:
@@ -427,6 +461,7 @@ def _robot_table(batch: Batch, config: SimConfig) -> pd.DataFrame:
             "trial": t_idx.ravel(),
             "robot": r_idx.ravel(),
             "collected": batch.get("collected").ravel(),
+            "pickups": batch.get("pickups").ravel(),
             "collisions": batch.get("collisions").ravel(),
             "encounters": batch.get("encounters").ravel(),
             "carrying": (batch.get("carried") >= 0).ravel(),
@@ -437,12 +472,23 @@ def _robot_table(batch: Batch, config: SimConfig) -> pd.DataFrame:
 
 
 def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) -> pd.DataFrame:
-    per = robots.groupby("trial")[["collected", "collisions", "encounters", "carrying"]].sum()
+    per = robots.groupby("trial")[
+        ["collected", "pickups", "collisions", "encounters", "carrying"]
+    ].sum()
     taken = batch.get_trial("taken_by")
+    drop_s = (batch.get_trial("drop_step").astype(np.float64) + 1) * config.dt_s
     n_obj = np.array(
         [len(layouts[t if len(layouts) > 1 else 0].objects) for t in range(batch.n_trials)]
     )
     taken_count = np.array([(taken[t, : n_obj[t]] >= 0).sum() for t in range(batch.n_trials)])
+    drop_s = np.where(drop_s > 0, drop_s, np.inf)
+    timeline = {
+        f"collected_by_{int(s)}s": (drop_s <= s).sum(axis=1)
+        for s in REPORT_TIMES_S
+        if s < config.duration_s
+    }
+    half = np.sort(drop_s, axis=1)[:, np.maximum(np.ceil(n_obj / 2).astype(int) - 1, 0)]
+    half = np.diag(half) if half.ndim == 2 else half
     return pd.DataFrame(
         {
             "trial": np.arange(batch.n_trials),
@@ -457,10 +503,13 @@ def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts)
             "arena_side_m": config.layout.side_m,
             "duration_s": config.duration_s,
             "collected": per["collected"].to_numpy(),
+            "pickups": per["pickups"].to_numpy(),
             "collisions": per["collisions"].to_numpy(),
             "encounters": per["encounters"].to_numpy(),
             "carrying_at_end": per["carrying"].to_numpy(),
             "objects_taken": taken_count,
             "objects": n_obj,
+            **timeline,
+            "time_to_half_s": np.where(np.isfinite(half), half, np.nan),
         }
     )

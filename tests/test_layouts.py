@@ -167,7 +167,7 @@ def test_layout_arrays_are_read_only():
         (lambda: generate_layout("rn", 0, LayoutSpec(side_m=0.55, n_objects=20)), "space"),
         (lambda: generate_layout("forest", 0), "forest"),
         (lambda: generate_layout("rn", -1), "env_seed"),
-        (lambda: generate_layout("urban", 0, LayoutSpec(street_width_m=0.6)), "do not fit"),
+        (lambda: generate_layout("urban", 0, LayoutSpec(street_width_m=0.7)), "do not fit"),
         (lambda: generate_layout("pl", 0, LayoutSpec(cluster_radius_m=0.001)), "cluster"),
         (lambda: LayoutSpec(side_m=0), "side_m"),
         (lambda: LayoutSpec(side_m=float("nan")), "side_m"),
