@@ -21,14 +21,8 @@ from .rng import trial_seeds, uniform
 
 codes = kernels.codes
 _S_START_HEADING = 900
-PER_STEP_MIN_ROBOTS = 256
-REPORT_TIMES_S = (
-    10,
-    30,
-    60,
-    150,
-    300,
-)  # collections are also reported at these times  # auto schedule: per-step launches from this population up
+PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
+REPORT_TIMES_S = (10, 30, 60, 150, 300)  # collections are also reported at these times
 
 
 def _pow2(n: int, least: int = 1) -> int:
