@@ -38,7 +38,7 @@ def _func_trace_static(w: ti.template(), lay, origin, direction, max_dist):
     conservative margin.
     """
     t = 0.0
-    for _ in range(8):
+    for _ in range(32):
         c = _func_clearance(w, lay, origin + t * direction)
         if c < 1e-3:
             break

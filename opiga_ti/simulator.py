@@ -302,8 +302,11 @@ def prepare(
     initial_state: dict | None = None,
     arch: str = "cpu",
     threads: int | None = None,
+    layouts: list[Layout] | None = None,
 ):
     """Build (or reuse) the world for a run and write its step-0 state.
+
+    `layouts` (one shared, or one per trial) replaces the generated ones.
 
     Returns:
         (batch, controller): the Batch (with `.world` and `.layouts`) and the started controller.
@@ -315,7 +318,10 @@ def prepare(
     if seeds.shape != (config.n_trials,):
         raise ConfigError(f"expected {config.n_trials} trial seeds, got {seeds.shape}")
     controller = REGISTRY[config.algorithm](config)
-    layouts = make_layouts(config, seeds)
+    if layouts is None:
+        layouts = make_layouts(config, seeds)
+    elif len(layouts) not in (1, config.n_trials):
+        raise ConfigError(f"give 1 or {config.n_trials} layouts, not {len(layouts)}")
     r = config.robot.radius_m
     grids = [layout_grids(lay, config.grid_cell_m, r) for lay in layouts]
     starts = [
@@ -325,9 +331,11 @@ def prepare(
         for lay, (c, _) in zip(layouts, grids, strict=True)
     ]
     grid_n = grids[0][0].shape[0]
+    cap_n = _pow2(config.n_robots, 4)
     capacity = (
-        _pow2(config.n_trials),
-        _pow2(config.n_robots, 4),
+        # Small runs share one world (and its compiled kernels): at least 4096 robot slots.
+        _pow2(config.n_trials, max(1, 4096 // cap_n)),
+        cap_n,
         _pow2(max(len(lay.objects) for lay in layouts), 8),
         _pow2(len(layouts)),
         64 * math.ceil(grid_n / 64),
@@ -352,6 +360,7 @@ def simulate(
     threads: int | None = None,
     progress=None,
     ablate: int = 0,
+    layouts: list[Layout] | None = None,
 ) -> SimResult:
     """Run `config.n_trials` trials of one configuration, batched in one world.
 
@@ -363,12 +372,18 @@ def simulate(
         arch: Taichi backend ("cpu", "cuda", "vulkan").
         threads: CPU threads (None: all).
         progress: optional callable(steps_done) called after each kernel segment.
+        layouts: explicit layouts (one shared or one per trial) instead of generated ones.
         ablate: benchmark only: `kernels.codes.ABLATE_*` bits that skip physics phases.
     Returns:
         A SimResult.
     """
     batch, controller = prepare(
-        config, seeds=seeds, initial_state=initial_state, arch=arch, threads=threads
+        config,
+        seeds=seeds,
+        initial_state=initial_state,
+        arch=arch,
+        threads=threads,
+        layouts=layouts,
     )
     world, layouts = batch.world, batch.layouts
     n_steps = config.n_steps
@@ -384,22 +399,9 @@ def simulate(
     frames = []
 
     def capture(step):
-        pos, dirv, state = batch.get("pos"), batch.get("dirv"), batch.get("state")
-        t_idx, r_idx = np.meshgrid(
-            np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij"
-        )
+        dirv = batch.get("dirv")
         frames.append(
-            pd.DataFrame(
-                {
-                    "trial": t_idx.ravel(),
-                    "robot": r_idx.ravel(),
-                    "step": step,
-                    "x": pos[..., 0].ravel(),
-                    "y": pos[..., 1].ravel(),
-                    "heading": np.arctan2(dirv[..., 1], dirv[..., 0]).ravel(),
-                    "state": state.ravel(),
-                }
-            )
+            (step, batch.get("pos"), np.arctan2(dirv[..., 1], dirv[..., 0]), batch.get("state"))
         )
 
     kernel_s = 0.0
@@ -434,7 +436,7 @@ def simulate(
         trials=trials,
         robots=robots,
         generations=controller.log(),
-        trace=pd.concat(frames, ignore_index=True) if frames else None,
+        trace=_trace_table(frames, batch) if frames else None,
         end_state=controller.export_state(batch),
         layouts=layouts,
         timing={
@@ -505,5 +507,22 @@ def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts)
             "objects": n_obj,
             **timeline,
             "time_to_half_s": np.where(np.isfinite(half), half, np.nan),
+        }
+    )
+
+
+def _trace_table(frames, batch: Batch) -> pd.DataFrame:
+    """Long table of trace frames: trial, robot, step, x, y (m), heading (rad), state."""
+    n = batch.n_trials * batch.n_robots
+    t_idx, r_idx = np.meshgrid(np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij")
+    return pd.DataFrame(
+        {
+            "trial": np.tile(t_idx.ravel(), len(frames)).astype(np.int32),
+            "robot": np.tile(r_idx.ravel(), len(frames)).astype(np.int32),
+            "step": np.repeat([f[0] for f in frames], n).astype(np.int32),
+            "x": np.concatenate([f[1][..., 0].ravel() for f in frames]),
+            "y": np.concatenate([f[1][..., 1].ravel() for f in frames]),
+            "heading": np.concatenate([f[2].ravel() for f in frames]).astype(np.float32),
+            "state": np.concatenate([f[3].ravel() for f in frames]).astype(np.int8),
         }
     )

@@ -1,0 +1,219 @@
+"""Animated GIF of one trial: `python -m opiga_ti.render --env urban --algorithm opiga`.
+
+Draws the walled arena, buildings, nest disc, objects still present and the robots (true
+radius, coloured by state, heading tick, fading trail) from `SimResult.trace`, with matplotlib's
+Agg canvas and Pillow. Pickup times are not in the trace, so they are inferred; see
+`object_gone_frames`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+from pathlib import Path
+
+import numpy as np
+from matplotlib.animation import FuncAnimation, PillowWriter
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.collections import EllipseCollection, LineCollection
+from matplotlib.figure import Figure
+from matplotlib.lines import Line2D
+from matplotlib.patches import Circle, Rectangle
+from tqdm import tqdm
+
+from .cli import fail, run_cli
+from .config import ALGORITHMS, SimConfig, steps
+from .errors import ConfigError
+from .layouts import ENVIRONMENTS, Layout
+from .simulator import simulate
+
+FRAME_S = 0.32  # default simulated seconds between frames
+TRAIL_FRAMES = 20
+STATE_NAMES = ("searching", "approaching", "homing")
+STATE_COLOURS = np.array([[0.12, 0.47, 0.71], [1.0, 0.5, 0.05], [0.17, 0.63, 0.17]])
+
+
+def n_frames(n_steps: int, every: int) -> int:
+    """Trace frames of a run: steps 0, every, 2 every, ... below n_steps, and n_steps."""
+    return math.ceil(n_steps / every) + 1
+
+
+def object_gone_frames(xy: np.ndarray, state: np.ndarray, layout: Layout) -> np.ndarray:
+    """First frame at which each object is no longer drawn.
+
+    Pickups make a robot homing (state 2) and only a pickup does, so each change to homing
+    between frames f-1 and f is one pickup, credited to the free object nearest the robot's
+    straight path between its two frame positions; the object is gone from frame f on. Exact
+    with one frame per step; with coarser frames a pick-up-drop-pick-up inside one frame
+    interval is missed and the nearest object can be the wrong one.
+
+    Args:
+        xy: (F, R, 2) robot positions per frame, metres.
+        state: (F, R) robot states per frame.
+        layout: the trial's layout.
+    Returns:
+        (O,) int frame index; F for an object never taken.
+    """
+    objects = layout.objects
+    gone = np.full(len(objects), len(xy), dtype=np.int64)
+    for f in range(1, len(xy)):
+        for r in np.flatnonzero((state[f] == 2) & (state[f - 1] != 2)):
+            free = gone == len(xy)
+            if not free.any():
+                break
+            a, b = xy[f - 1, r], xy[f, r]
+            ab = b - a
+            u = np.clip((objects - a) @ ab / max(ab @ ab, 1e-12), 0.0, 1.0)
+            dist = np.linalg.norm(objects - (a + u[:, None] * ab), axis=1)
+            gone[np.argmin(np.where(free, dist, np.inf))] = f
+    return gone
+
+
+def _static_scene(ax, layout: Layout) -> None:
+    side = layout.side_m
+    ax.add_patch(Circle(layout.nest_xy, layout.nest_radius_m, fc="#fdf1c4", ec="#c9a227"))
+    for x0, y0, x1, y1 in layout.buildings:
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="0.6", ec="0.35"))
+    ax.add_patch(Rectangle((0, 0), side, side, fill=False, ec="black", lw=2.5))
+    ax.set(xlim=(-0.03 * side, 1.03 * side), ylim=(-0.03 * side, 1.03 * side), aspect="equal")
+    ax.set_xticks([])
+    ax.set_yticks([])
+
+
+def render_trial(
+    config: SimConfig,
+    out_path,
+    fps: int = 10,
+    progress: bool = True,
+    *,
+    every: int | None = None,
+    max_frames: int = 600,
+    arch: str = "cpu",
+) -> Path:
+    """Simulate trial 0 of `config` and write it as an animated GIF.
+
+    Args:
+        config: what to run; n_trials and trace_every are overridden.
+        out_path: GIF file to write (parent folders are created).
+        fps: GIF frames per second.
+        progress: show a tqdm bar while frames are written.
+        every: steps between frames; None: config.trace_every if set, else about FRAME_S.
+        max_frames: refuse (ConfigError) a run that would need more frames than this.
+        arch: Taichi backend.
+    Returns:
+        The path written.
+    Raises:
+        ConfigError: non-positive fps, every or max_frames, or too many frames.
+    """
+    every = every or config.trace_every or steps(FRAME_S, config.dt_s)
+    for name, value, least in (("fps", fps, 1), ("every", every, 1), ("max_frames", max_frames, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ConfigError(f"{name} must be an integer >= {least}, got {value!r}")
+    need = n_frames(config.n_steps, every)
+    if need > max_frames:
+        raise ConfigError(
+            f"{need} frames needed, more than max frames {max_frames}; use a larger --every "
+            f"(at least {math.ceil(config.n_steps / (max_frames - 1))}) or a shorter --duration"
+        )
+    config = config.replace(n_trials=1, trace_every=every)
+    res = simulate(config, arch=arch)
+    layout = res.layouts[0]
+    tr = res.trace[res.trace.trial == 0].sort_values(["step", "robot"])
+    step_of = np.unique(tr.step.to_numpy())
+    n_f, n_r = len(step_of), config.n_robots
+    xy = tr[["x", "y"]].to_numpy().reshape(n_f, n_r, 2)
+    heading = tr.heading.to_numpy().reshape(n_f, n_r)
+    state = tr.state.to_numpy().reshape(n_f, n_r).clip(0, 2)
+    gone = object_gone_frames(xy, state, layout)
+    radius = config.robot.radius_m
+
+    fig = Figure(figsize=(6.0, 6.4), dpi=100)
+    FigureCanvasAgg(fig)
+    ax = fig.add_axes((0.02, 0.02, 0.96, 0.88))
+    _static_scene(ax, layout)
+    disc = dict(units="xy", offset_transform=ax.transData, angles=0.0)
+    d_obj = 2 * layout.object_radius_m
+    objects = EllipseCollection(d_obj, d_obj, offsets=layout.objects, fc="#8b1a1a", **disc)
+    trails = LineCollection([], linewidths=1.5)
+    bodies = EllipseCollection(2 * radius, 2 * radius, offsets=xy[0], ec="black", lw=0.6, **disc)
+    ticks = LineCollection([], colors="black", linewidths=1.2)
+    for artist in (objects, trails, bodies, ticks):
+        ax.add_collection(artist)
+    ax.legend(
+        handles=[
+            Line2D([], [], ls="", marker="o", ms=8, mfc=c, mec="black", label=n)
+            for n, c in zip(STATE_NAMES, STATE_COLOURS, strict=True)
+        ],
+        loc="upper center",
+        bbox_to_anchor=(0.5, 1.0),
+        ncol=3,
+        fontsize=8,
+        framealpha=0.85,
+    )
+    title = fig.suptitle("", fontsize=10)
+    name = f"{config.algorithm.upper()} | {config.env} | {n_r} robots | seed {config.seed}"
+
+    def draw(f):
+        objects.set_offsets(layout.objects[gone > f].reshape(-1, 2))
+        lo = max(0, f - TRAIL_FRAMES)
+        seg = np.stack([xy[lo:f], xy[lo + 1 : f + 1]], axis=2)  # (k, R, 2 ends, 2)
+        rgba = np.concatenate(
+            [STATE_COLOURS[state[lo + 1 : f + 1]], np.zeros(seg.shape[:2] + (1,))], axis=2
+        )
+        rgba[..., 3] = (np.arange(1, f - lo + 1) / TRAIL_FRAMES)[:, None] * 0.7
+        trails.set_segments(seg.reshape(-1, 2, 2))
+        trails.set_colors(rgba.reshape(-1, 4))
+        bodies.set_offsets(xy[f])
+        bodies.set_facecolor(STATE_COLOURS[state[f]])
+        tip = xy[f] + 1.6 * radius * np.stack([np.cos(heading[f]), np.sin(heading[f])], axis=1)
+        ticks.set_segments(np.stack([xy[f], tip], axis=1))
+        title.set_text(f"{name}\nt = {step_of[f] * config.dt_s:6.1f} s")
+        return objects, trails, bodies, ticks, title
+
+    out_path = Path(out_path)
+    out_path.parent.mkdir(parents=True, exist_ok=True)
+    anim = FuncAnimation(fig, draw, frames=n_f, init_func=lambda: (), cache_frame_data=False)
+    with tqdm(total=n_f, desc=f"frames -> {out_path.name}", disable=not progress) as bar:
+        anim.save(
+            out_path, writer=PillowWriter(fps=fps), progress_callback=lambda i, n: bar.update()
+        )
+    return out_path
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(
+        prog="python -m opiga_ti.render", description=__doc__.split("\n")[0]
+    )
+    p.error = fail  # one-line errors through run_cli, not argparse's usage dump
+    p.add_argument("--env", default="urban", help=f"one of {', '.join(ENVIRONMENTS)}")
+    p.add_argument("--algorithm", default="opiga", help=f"one of {', '.join(ALGORITHMS)}")
+    p.add_argument("--robots", type=int, default=10)
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--env-seed", type=int, default=11)
+    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
+    p.add_argument("--fps", type=int, default=10)
+    p.add_argument("--every", type=int, help=f"steps between frames (default: ~{FRAME_S} s)")
+    p.add_argument("--max-frames", type=int, default=600)
+    p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
+    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    a = p.parse_args(argv)
+    if a.every is not None and a.every <= 0:
+        fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"
+    config = SimConfig(
+        env=a.env,
+        algorithm=a.algorithm,
+        n_robots=a.robots,
+        n_trials=1,
+        duration_s=a.duration,
+        seed=a.seed,
+        env_seed=a.env_seed,
+    )
+    out = a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif"
+    path = render_trial(config, out, fps=a.fps, every=a.every, max_frames=a.max_frames, arch=a.arch)
+    print(f"wrote {path}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli(main))

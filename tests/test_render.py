@@ -1,0 +1,52 @@
+"""The GIF renderer: a real tiny animation, pickup inference, and one-line CLI errors."""
+
+import numpy as np
+import pytest
+from PIL import Image
+
+from opiga_ti import SimConfig, simulate
+from opiga_ti.cli import run_cli
+from opiga_ti.errors import ConfigError
+from opiga_ti.render import main, n_frames, object_gone_frames, render_trial
+
+TINY = SimConfig(env="rn", algorithm="crw", n_robots=3, n_trials=1, duration_s=3.0, seed=0)
+
+
+def test_render_trial_writes_animated_nonblank_gif(tmp_path):
+    out = render_trial(TINY, tmp_path / "sub" / "tiny.gif", fps=10, progress=False, every=5)
+    assert out.exists()
+    with Image.open(out) as im:
+        assert im.format == "GIF"
+        assert im.n_frames == n_frames(TINY.n_steps, 5) > 1
+        for i in (0, im.n_frames - 1):
+            im.seek(i)
+            assert np.asarray(im.convert("RGB"), dtype=float).std() > 0
+
+
+def test_pickup_inference_matches_simulator_with_one_frame_per_step():
+    cfg = TINY.replace(n_robots=10, duration_s=10.0, trace_every=1)
+    res = simulate(cfg)
+    tr = res.trace.sort_values(["step", "robot"])
+    n_f = tr.step.nunique()
+    xy = tr[["x", "y"]].to_numpy().reshape(n_f, cfg.n_robots, 2)
+    state = tr.state.to_numpy().reshape(n_f, cfg.n_robots)
+    gone = object_gone_frames(xy, state, res.layouts[0])
+    taken = int(res.trials.objects_taken.iloc[0])
+    assert taken > 0  # the check below must mean something
+    assert (gone < n_f).sum() == taken
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["--fps", "0"], ["--robots", "0"], ["--duration", "-1"], ["--env", "moon"], ["--every", "0"]],
+)
+def test_cli_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
+    assert run_cli(main, argv + ["--out", str(tmp_path / "x.gif")]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1
+    assert not (tmp_path / "x.gif").exists()
+
+
+def test_too_many_frames_is_refused():
+    with pytest.raises(ConfigError, match="--every"):
+        render_trial(TINY, "unused.gif", every=1, max_frames=10)
