@@ -238,7 +238,7 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
     world.n_obj.from_numpy(n_obj)
 
     layout_of = np.zeros(cap_t, dtype=np.int32)
-    layout_of[:T] = np.arange(T) if len(layouts) > 1 else 0
+    layout_of[:T] = batch.layout_index
     world.layout_of.from_numpy(layout_of)
     world.n_left.from_numpy(n_obj[layout_of])
     seeds = np.zeros(cap_t, dtype=np.uint32)
@@ -303,10 +303,14 @@ def prepare(
     arch: str = "cpu",
     threads: int | None = None,
     layouts: list[Layout] | None = None,
+    layout_index: np.ndarray | None = None,
+    learning_time_s: np.ndarray | None = None,
 ):
     """Build (or reuse) the world for a run and write its step-0 state.
 
-    `layouts` (one shared, or one per trial) replaces the generated ones.
+    `layouts` replaces the generated ones; `layout_index` (n_trials,) says which
+    layout each trial uses (default: the only one, or one per trial).
+    `learning_time_s` (n_trials,) sets OPI-GA's generation duration per trial.
 
     Returns:
         (batch, controller): the Batch (with `.world` and `.layouts`) and the started controller.
@@ -320,8 +324,22 @@ def prepare(
     controller = REGISTRY[config.algorithm](config)
     if layouts is None:
         layouts = make_layouts(config, seeds)
-    elif len(layouts) not in (1, config.n_trials):
-        raise ConfigError(f"give 1 or {config.n_trials} layouts, not {len(layouts)}")
+    if layout_index is None:
+        if len(layouts) not in (1, config.n_trials):
+            raise ConfigError(f"give 1 or {config.n_trials} layouts, not {len(layouts)}")
+        layout_index = np.arange(config.n_trials) if len(layouts) > 1 else np.zeros(config.n_trials)
+    layout_index = np.asarray(layout_index, dtype=np.int32)
+    if layout_index.shape != (config.n_trials,) or not (0 <= layout_index).all():
+        raise ConfigError("layout_index must give one layout per trial")
+    if layout_index.max() >= len(layouts):
+        raise ConfigError("layout_index refers to a layout that was not given")
+    if len({(lay.side_m, lay.nest_xy, lay.nest_radius_m) for lay in layouts}) > 1:
+        raise ConfigError("layouts batched together must share arena side and nest")
+    if learning_time_s is None:
+        learning_time_s = np.full(config.n_trials, config.learning_time)
+    learning_time_s = np.asarray(learning_time_s, dtype=np.float64)
+    if learning_time_s.shape != (config.n_trials,) or not (learning_time_s > 0).all():
+        raise ConfigError("learning_time_s must give one positive value per trial")
     r = config.robot.radius_m
     grids = [layout_grids(lay, config.grid_cell_m, r) for lay in layouts]
     starts = [
@@ -344,6 +362,8 @@ def prepare(
     )
     world = get_world(capacity)
     batch = Batch(world, config, seeds)
+    batch.layout_index = layout_index
+    batch.learning_time_s = learning_time_s
     _reset_world(world, batch, layouts, grids, starts, config)
     _fill_params(world, config, layouts[0], grid_n)
     batch.layouts = layouts
@@ -361,6 +381,8 @@ def simulate(
     progress=None,
     ablate: int = 0,
     layouts: list[Layout] | None = None,
+    layout_index: np.ndarray | None = None,
+    learning_time_s: np.ndarray | None = None,
 ) -> SimResult:
     """Run `config.n_trials` trials of one configuration, batched in one world.
 
@@ -372,7 +394,11 @@ def simulate(
         arch: Taichi backend ("cpu", "cuda", "vulkan").
         threads: CPU threads (None: all).
         progress: optional callable(steps_done) called after each kernel segment.
-        layouts: explicit layouts (one shared or one per trial) instead of generated ones.
+        layouts: explicit layouts instead of generated ones.
+        layout_index: (n_trials,) the layout of each trial (default: the only one, or
+            one per trial).
+        learning_time_s: (n_trials,) OPI-GA generation duration per trial (default:
+            `config.learning_time`).
         ablate: benchmark only: `kernels.codes.ABLATE_*` bits that skip physics phases.
     Returns:
         A SimResult.
@@ -384,6 +410,8 @@ def simulate(
         arch=arch,
         threads=threads,
         layouts=layouts,
+        layout_index=layout_index,
+        learning_time_s=learning_time_s,
     )
     world, layouts = batch.world, batch.layouts
     n_steps = config.n_steps
@@ -473,9 +501,8 @@ def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts)
     ].sum()
     taken = batch.get_trial("taken_by")
     drop_s = (batch.get_trial("drop_step").astype(np.float64) + 1) * config.dt_s
-    n_obj = np.array(
-        [len(layouts[t if len(layouts) > 1 else 0].objects) for t in range(batch.n_trials)]
-    )
+    layout_of = batch.layout_index
+    n_obj = np.array([len(layouts[k].objects) for k in layout_of])
     taken_count = np.array([(taken[t, : n_obj[t]] >= 0).sum() for t in range(batch.n_trials)])
     drop_s = np.where(drop_s > 0, drop_s, np.inf)
     timeline = {
@@ -483,20 +510,18 @@ def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts)
         for s in REPORT_TIMES_S
         if s < config.duration_s
     }
-    half = np.sort(drop_s, axis=1)[:, np.maximum(np.ceil(n_obj / 2).astype(int) - 1, 0)]
-    half = np.diag(half) if half.ndim == 2 else half
+    half_rank = np.maximum(np.ceil(n_obj / 2).astype(int) - 1, 0)
+    half = np.sort(drop_s, axis=1)[np.arange(batch.n_trials), half_rank]
     return pd.DataFrame(
         {
             "trial": np.arange(batch.n_trials),
             "seed": batch.seeds.astype(np.int64),
-            "env": config.env,
-            "env_seed": [
-                int(layouts[t].env_seed) if len(layouts) > 1 else config.env_seed
-                for t in range(batch.n_trials)
-            ],
+            "env": [layouts[k].env for k in layout_of],
+            "env_seed": [int(layouts[k].env_seed) for k in layout_of],
             "algorithm": config.algorithm,
             "population": config.n_robots,
-            "arena_side_m": config.layout.side_m,
+            "learning_time_s": batch.learning_time_s,
+            "arena_side_m": layouts[0].side_m,
             "duration_s": config.duration_s,
             "collected": per["collected"].to_numpy(),
             "pickups": per["pickups"].to_numpy(),

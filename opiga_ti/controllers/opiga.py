@@ -112,9 +112,9 @@ class OpiGA(Controller):
         super().__init__(config)
         self.bits_per_gene = gene_bits(config)
         self.max_per_gene = gene_max(config)
-        self.generation_steps = max(1, int(round(config.learning_time / config.dt_s)))
+        self.generation_steps = np.ones(1, dtype=np.int64)  # per trial, set by start()
         self.bits: dict[str, np.ndarray] = {}
-        self.generation = 0
+        self.generation = np.zeros(1, dtype=np.int64)  # per trial
         self._log: list[pd.DataFrame] = []
 
     # -- GA operators on the whole batch
@@ -124,24 +124,36 @@ class OpiGA(Controller):
         streams = stream_base + np.arange(size)[None, None, :]
         return uniform(seeds, robots, counter, streams)
 
-    def _apply_genes(self, batch) -> None:
-        """Decoded genes drive speed, energy and threshold from now on."""
+    def _apply_genes(self, batch, trials: np.ndarray) -> None:
+        """Decoded genes drive speed, energy and threshold from now on (where `trials`)."""
         v = {g: decode(self.bits[g], 0.0, self.max_per_gene[g]) for g in GENES}
         top = self.config.robot.top_speed_mps
         speed_max = self.max_per_gene["speed"] or 1.0
-        batch.set("speed", top * v["speed"] / speed_max)
-        batch.set("e0", v["reward"])
-        batch.set("energy", v["reward"])
-        batch.set("penalty", v["penalty"])
-        batch.set("threshold", np.floor(v["threshold"] + 1e-9).astype(np.int32))
-        for name in ("c_g", "e_g", "enc_g", "enc_fit_g"):
-            batch.set(name, 0)
-        batch.set("mate", -1)
-        batch.set("mate_f", -1.0)
+        fresh = {
+            "speed": top * v["speed"] / speed_max,
+            "e0": v["reward"],
+            "energy": v["reward"],
+            "penalty": v["penalty"],
+            "threshold": np.floor(v["threshold"] + 1e-9).astype(np.int32),
+            "c_g": 0,
+            "e_g": 0,
+            "enc_g": 0,
+            "enc_fit_g": 0,
+            "mate": -1,
+            "mate_f": -1.0,
+        }
+        mask = trials[:, None]
+        for name, value in fresh.items():
+            if trials.all():
+                batch.set(name, value)
+            else:
+                batch.set(name, np.where(mask, value, batch.get(name)))
 
     def start(self, batch, initial_state):
         self.check_state(initial_state, batch)
-        self.generation = 0
+        lt = np.asarray(batch.learning_time_s, dtype=np.float64)
+        self.generation_steps = np.maximum(1, np.rint(lt / self.config.dt_s)).astype(np.int64)
+        self.generation = np.zeros(batch.n_trials, dtype=np.int64)
         self._log = []
         if initial_state:
             self.bits = {g: np.asarray(initial_state[g], dtype=np.uint8).copy() for g in GENES}
@@ -157,12 +169,15 @@ class OpiGA(Controller):
         batch.set("pmf", pmf)
         batch.set("succ", succ)
         batch.set("found", succ.sum(axis=-1))
-        self._apply_genes(batch)
+        self._apply_genes(batch, np.ones(batch.n_trials, dtype=bool))
 
     def sync_steps(self, n_steps):
-        return list(range(self.generation_steps, n_steps, self.generation_steps))
+        steps = set()
+        for g in np.unique(self.generation_steps):
+            steps.update(range(int(g), n_steps, int(g)))
+        return sorted(steps)
 
-    def _record(self, batch, step, complete):
+    def _record(self, batch, step, trials, complete):
         get = batch.get
         c_g, e_g = get("c_g"), get("e_g")
         g = self.config.opiga
@@ -175,9 +190,9 @@ class OpiGA(Controller):
         frame = {
             "trial": trial_idx.ravel(),
             "robot": robot_idx.ravel(),
-            "generation": np.full(trial_idx.size, self.generation),
+            "generation": np.repeat(self.generation, batch.n_robots),
             "time_s": np.full(trial_idx.size, step * self.config.dt_s),
-            "complete": np.full(trial_idx.size, complete),
+            "complete": np.repeat(complete, batch.n_robots),
         }
         for k in GENES:
             frame[f"gene_{k}"] = decoded[k].ravel()
@@ -197,13 +212,17 @@ class OpiGA(Controller):
             y=pos[..., 1].ravel(),
             collected=get("collected").ravel(),
         )
-        self._log.append(pd.DataFrame(frame))
+        rows = np.repeat(trials, batch.n_robots)
+        self._log.append(pd.DataFrame(frame)[rows])
 
     def on_sync(self, batch, step):
-        self._record(batch, step, complete=True)
+        trials = step % self.generation_steps == 0
+        if not trials.any():
+            return
+        self._record(batch, step, trials, complete=np.ones(batch.n_trials, dtype=bool))
         mate = batch.get("mate")
         rate = self.config.opiga.mutation_rate
-        counter = self.generation + 1
+        counter = (self.generation + 1)[:, None, None]
         for k, g in enumerate(GENES):
             b = self.bits_per_gene[g]
             own = self.bits[g]
@@ -213,12 +232,13 @@ class OpiGA(Controller):
             )
             child = crossover_first_child(own, pick_mates(own, mate), cut)
             u = self._draws(batch, counter, _S_MUTATE + 100 * k, b)
-            self.bits[g] = mutate(child, u, rate)
-        self.generation += 1
-        self._apply_genes(batch)
+            self.bits[g] = np.where(trials[:, None, None], mutate(child, u, rate), own)
+        self.generation += trials
+        self._apply_genes(batch, trials)
 
     def finish(self, batch, step):
-        self._record(batch, step, complete=(step % self.generation_steps == 0))
+        every = np.ones(batch.n_trials, dtype=bool)
+        self._record(batch, step, every, complete=step % self.generation_steps == 0)
 
     def export_state(self, batch):
         state = {g: self.bits[g].copy() for g in GENES}
