@@ -78,7 +78,8 @@ FP_ALPHA_COLLECT = 24
 FP_ALPHA_COLLISION = 25
 FP_SIDE = 26  # m, arena side
 FP_INV_CELL = 27  # 1 / FP_CELL
-N_FP = 28
+FP_CONTACT_RELEASE = 28  # m, a contact ends when the body gap exceeds this
+N_FP = 29
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration

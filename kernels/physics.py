@@ -6,7 +6,8 @@ over robots) give the same result:
 
 1. `_func_sense`: proximity rays (walls, buildings, robots), the contact flag
    (body within the collision distance of an obstacle or robot, so any
-   sensor reading under it is contact too, whatever the heading), LED
+   sensor reading under it is contact too, whatever the heading; released
+   only past a larger distance), LED
    encounters (onset of a pair within range) with the fitness exchange, SCAAM marks.
 2. `_func_act`: collision counting (rising edge), controller clocks, pickup
    candidate and claim (lowest robot id wins), camera detection, steering,
@@ -15,6 +16,8 @@ over robots) give the same result:
 
 Fields are indexed [trial, robot]; positions are metres in the arena frame.
 """
+
+import math
 
 from .backend import ti
 from .codes import (
@@ -33,6 +36,7 @@ from .codes import (
     FP_CAMERA_COS,
     FP_CAMERA_RANGE,
     FP_COLLISION_DIST,
+    FP_CONTACT_RELEASE,
     FP_DT,
     FP_LED_RANGE,
     FP_NEST_R,
@@ -70,6 +74,7 @@ from .steering import (
 )
 
 NO_CLAIM = 2**30
+STUCK_TURNS = 3
 
 
 @ti.func
@@ -103,10 +108,7 @@ def _func_sense_near(w: ti.template(), t, i, j, step, q, d2, o_l, o_f, o_r, d_l,
     radius = w.fp[FP_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     led = w.fp[FP_LED_RANGE]
-    contact = 0
-    gap = 2.0 * radius + w.fp[FP_COLLISION_DIST]
-    if d2 < gap * gap:
-        contact = 1
+    gap = ti.sqrt(d2) - 2.0 * radius
     rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
     rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
     rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
@@ -114,7 +116,7 @@ def _func_sense_near(w: ti.template(), t, i, j, step, q, d2, o_l, o_f, o_r, d_l,
         dp = w.pos_prev[t, j] - w.pos_prev[t, i]
         if step == 0 or dp.dot(dp) >= led * led:
             _func_encounter(w, t, i, j)
-    return rd, contact
+    return rd, gap
 
 
 @ti.func
@@ -140,7 +142,14 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
 
 
 @ti.func
-def _func_sense_end(w: ti.template(), t, i, step, rd, contact, ctrl: ti.template()):
+def _func_sense_end(w: ti.template(), t, i, step, rd, gap, ctrl: ti.template()):
+    """Store readings; contact starts under the collision distance and ends only past
+    the release distance, so a robot sliding along a wall makes one contact."""
+    contact = 0
+    if gap < w.fp[FP_COLLISION_DIST]:
+        contact = 1
+    elif w.contact_prev[t, i] == 1 and gap < w.fp[FP_CONTACT_RELEASE]:
+        contact = 1
     w.reading[t, i, 0] = rd[0]
     w.reading[t, i, 1] = rd[1]
     w.reading[t, i, 2] = rd[2]
@@ -154,7 +163,7 @@ def _func_sense_end(w: ti.template(), t, i, step, rd, contact, ctrl: ti.template
 def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti.template()):
     """Phase 1 for one robot, with an all-pairs loop over the trial's n robots."""
     p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, ablate)
-    contact = 1 if static_gap < w.fp[FP_COLLISION_DIST] else 0
+    gap = static_gap
     reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
     reach2 = reach * reach
     for j in range(0 if ti.static(ablate & ABLATE_PAIRS) else n):
@@ -162,16 +171,16 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
         dv = q - p
         d2 = dv.dot(dv)
         if d2 < reach2 and j != i:
-            rd, c = _func_sense_near(w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd)
-            contact = ti.max(contact, c)
-    _func_sense_end(w, t, i, step, rd, contact, ctrl)
+            rd, g = _func_sense_near(w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd)
+            gap = ti.min(gap, g)
+    _func_sense_end(w, t, i, step, rd, gap, ctrl)
 
 
 @ti.func
 def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate: ti.template()):
     """Phase 1 for all n robots of trial t, each pair visited once (fused schedule).
 
-    Gives exactly `_func_sense` for every robot: readings and contact are
+    Gives exactly `_func_sense` for every robot: readings and gaps are
     min / max accumulations, and each robot still meets its partners in
     ascending id order (pairs (a, i) with a < i come first, then (i, b)).
     """
@@ -180,7 +189,7 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
         w.reading[t, i, 0] = rd[0]
         w.reading[t, i, 1] = rd[1]
         w.reading[t, i, 2] = rd[2]
-        w.contact[t, i] = 1 if static_gap < w.fp[FP_COLLISION_DIST] else 0
+        w.gap[t, i] = static_gap
     radius = w.fp[FP_RADIUS]
     reach = 2.0 * radius + w.fp[FP_SENSOR_RANGE]
     reach2 = reach * reach
@@ -200,7 +209,7 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
             i,
             step,
             ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]]),
-            w.contact[t, i],
+            w.gap[t, i],
             ctrl,
         )
 
@@ -213,7 +222,7 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
     d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
     d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
     rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
-    rd, c = _func_sense_near(
+    rd, g = _func_sense_near(
         w,
         t,
         i,
@@ -232,7 +241,7 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
     w.reading[t, i, 0] = rd[0]
     w.reading[t, i, 1] = rd[1]
     w.reading[t, i, 2] = rd[2]
-    w.contact[t, i] = ti.max(w.contact[t, i], c)
+    w.gap[t, i] = ti.min(w.gap[t, i], g)
 
 
 @ti.func
@@ -254,16 +263,28 @@ def _func_home_direction(w: ti.template(), lay, p):
 
 @ti.func
 def _func_avoid_turn(w: ti.template(), t, i, step, rd):
-    """Turn 90 degrees away from the nearer side, 180 when boxed in."""
+    """Turn away from what the sensors see.
+
+    Front blocked: 90 degrees towards the freer side (180 when all three are
+    blocked). Front free, one side blocked: 90 degrees away from it. Both
+    sides blocked, front free (a corridor): keep going. After
+    `STUCK_TURNS` turns in a row without moving, a uniformly random heading,
+    so that a robot boxed in by 90-degree turns escapes.
+    """
     d = w.dirv[t, i]
     limit = w.fp[FP_AVOID_DIST]
     left_blocked = rd[0] < limit
     front_blocked = rd[1] < limit
     right_blocked = rd[2] < limit
-    if left_blocked and right_blocked and front_blocked:
-        d = -d
-    elif front_blocked or (left_blocked and right_blocked):
-        if rd[0] > rd[2]:
+    turned = 1
+    if w.stuck[t, i] >= STUCK_TURNS:
+        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], i, step, S_AVOID)
+        d = ti.Vector([ti.cos(angle), ti.sin(angle)])
+        w.stuck[t, i] = 0
+    elif front_blocked:
+        if left_blocked and right_blocked:
+            d = -d
+        elif rd[0] > rd[2]:
             d = _func_left(d)
         elif rd[2] > rd[0]:
             d = _func_right(d)
@@ -271,11 +292,14 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
             d = _func_left(d)
         else:
             d = _func_right(d)
-    elif left_blocked:
+    elif left_blocked and not right_blocked:
         d = _func_right(d)
-    else:
+    elif right_blocked and not left_blocked:
         d = _func_left(d)
+    else:
+        turned = 0
     w.dirv[t, i] = d
+    return turned
 
 
 @ti.func
@@ -341,15 +365,19 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     moved = 0.0
     if w.dirv[t, i].dot(d_old) > 0.9:
         rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
+        turned = 0
         if ti.min(rd[0], rd[1], rd[2]) < w.fp[FP_AVOID_DIST]:
-            _func_avoid_turn(w, t, i, step, rd)
+            turned = _func_avoid_turn(w, t, i, step, rd)
+        if turned == 1:
             w.avoid_timer[t, i] = w.ip[IP_AVOID_HOLD]
+            w.stuck[t, i] += 1
         else:
             step_len = w.speed[t, i] * w.fp[FP_DT]
             new_p = p + step_len * w.dirv[t, i]
             if _func_clearance(w, lay, new_p) >= radius:
                 w.pos[t, i] = new_p
                 moved = step_len
+                w.stuck[t, i] = 0
             else:
                 d = w.dirv[t, i]
                 if _func_uniform(w.tseed[t], i, step, S_BLOCKED) < 0.5:
@@ -357,6 +385,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                 else:
                     w.dirv[t, i] = _func_right(d)
                 w.avoid_timer[t, i] = w.ip[IP_AVOID_HOLD]
+                w.stuck[t, i] += 1
     if w.avoid_timer[t, i] > 0:
         w.avoid_timer[t, i] -= 1
     w.pos_prev[t, i] = p

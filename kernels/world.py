@@ -67,7 +67,9 @@ class World:
         self.target = robot(i32)
         self.candidate = robot(i32)
         self.avoid_timer = robot(i32)  # steps
+        self.stuck = robot(i32)  # avoidance turns in a row without moving
         self.contact = robot(i32)
+        self.gap = robot(f32)  # m, nearest body gap (fused sensing scratch)
         self.contact_prev = robot(i32)
         self.reading = ti.field(f32, (T, N, 3))  # m: left, front, right
         self.collected = robot(i32)

@@ -30,6 +30,7 @@ class RobotConfig:
     sensor_range_m: float = 0.1  # from the body surface
     avoid_distance_m: float = 0.05  # a reading under this turns the robot
     collision_distance_m: float = 0.033
+    contact_release_m: float = 0.05  # a contact ends once the body gap exceeds this
     camera_range_m: float = 0.3
     camera_half_angle_deg: float = 30.0
     led_extra_m: float = 0.1  # LED range = 2 radii + this, centre to centre
@@ -176,6 +177,8 @@ def validate(c: SimConfig) -> None:
         "camera_half_angle_deg",
     ):
         _positive(f"robot.{name}", getattr(r, name))
+    if r.contact_release_m < r.collision_distance_m:
+        raise ConfigError("robot.contact_release_m must be >= robot.collision_distance_m")
     for name in ("baseline_speed_mps", "led_extra_m", "avoid_hold_s"):
         _non_negative(f"robot.{name}", getattr(r, name))
     if r.baseline_speed_mps > r.top_speed_mps:
@@ -216,6 +219,11 @@ def validate(c: SimConfig) -> None:
 
 def _coerce(name: str, kind, value):
     """Check a TOML/CLI value against a dataclass field's type."""
+    if typing.get_origin(kind) is tuple:
+        item = typing.get_args(kind)[0]
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ConfigError(f"{name} must be a non-empty list, got {value!r}")
+        return tuple(_coerce(f"{name}[{k}]", item, v) for k, v in enumerate(value))
     if kind in (float, "float"):
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise ConfigError(f"{name} must be a number, got {value!r}")

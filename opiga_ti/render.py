@@ -128,9 +128,9 @@ def render_trial(
     gone = object_gone_frames(xy, state, layout)
     radius = config.robot.radius_m
 
-    fig = Figure(figsize=(6.0, 6.4), dpi=100)
+    fig = Figure(figsize=(6.0, 6.6), dpi=100)
     FigureCanvasAgg(fig)
-    ax = fig.add_axes((0.02, 0.02, 0.96, 0.88))
+    ax = fig.add_axes((0.02, 0.01, 0.96, 0.87))
     _static_scene(ax, layout)
     disc = dict(units="xy", offset_transform=ax.transData, angles=0.0)
     d_obj = 2 * layout.object_radius_m
@@ -145,13 +145,13 @@ def render_trial(
             Line2D([], [], ls="", marker="o", ms=8, mfc=c, mec="black", label=n)
             for n, c in zip(STATE_NAMES, STATE_COLOURS, strict=True)
         ],
-        loc="upper center",
-        bbox_to_anchor=(0.5, 1.0),
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.99),
         ncol=3,
         fontsize=8,
-        framealpha=0.85,
+        frameon=False,
     )
-    title = fig.suptitle("", fontsize=10)
+    title = fig.suptitle("", y=0.985, fontsize=10)
     name = f"{config.algorithm.upper()} | {config.env} | {n_r} robots | seed {config.seed}"
 
     def draw(f):
@@ -168,7 +168,8 @@ def render_trial(
         bodies.set_facecolor(STATE_COLOURS[state[f]])
         tip = xy[f] + 1.6 * radius * np.stack([np.cos(heading[f]), np.sin(heading[f])], axis=1)
         ticks.set_segments(np.stack([xy[f], tip], axis=1))
-        title.set_text(f"{name}\nt = {step_of[f] * config.dt_s:6.1f} s")
+        left = int((gone > f).sum())
+        title.set_text(f"{name}\nt = {step_of[f] * config.dt_s:5.1f} s, {left} objects left")
         return objects, trails, bodies, ticks, title
 
     out_path = Path(out_path)

@@ -166,6 +166,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, grid_n: int) -> None:
     fp[codes.FP_SENSOR_RANGE] = r.sensor_range_m
     fp[codes.FP_AVOID_DIST] = r.avoid_distance_m
     fp[codes.FP_COLLISION_DIST] = r.collision_distance_m
+    fp[codes.FP_CONTACT_RELEASE] = r.contact_release_m
     fp[codes.FP_CAMERA_RANGE] = r.camera_range_m
     fp[codes.FP_CAMERA_COS] = math.cos(math.radians(r.camera_half_angle_deg))
     fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
@@ -264,6 +265,7 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
     for name in (
         "state",
         "avoid_timer",
+        "stuck",
         "contact",
         "contact_prev",
         "collected",
@@ -287,7 +289,7 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
         getattr(world, name).fill(0)
     for name in ("carried", "target", "candidate", "mate"):
         getattr(world, name).fill(-1)
-    for name in ("run_left", "energy", "e0", "penalty", "speed", "reading"):
+    for name in ("run_left", "energy", "e0", "penalty", "speed", "reading", "gap"):
         getattr(world, name).fill(0.0)
     world.turn_sign.fill(1)
     world.mate_f.fill(-1.0)

@@ -1,0 +1,204 @@
+"""The paper's experiments as named grids of cells, and the presets that size them.
+
+A cell is one (algorithm, environment, population, learning time, arena,
+phase) point of a grid with its trial count. Cells that share algorithm,
+population, arena and phase run together in one world (a chunk): the
+environments and learning times differ per trial, not per launch.
+
+| experiment     | paper          | grid |
+| -------------- | -------------- | ---- |
+| learning-time  | Tables 2-4     | OPI-GA x RN, PL, Urban x learning times 20..110 s |
+| comparison     | Figs. 3-5      | 5 algorithms x 3 environments x populations 5, 10, 15 |
+| generalization | Figs. 6-8      | 5 algorithms x 3 envs, seed 11, then seed 15 from its ends |
+| behaviour      | Figs. 2, 9, 10 | OPI-GA, Urban, populations 15 and 10, generation logs |
+| encounters     | Figs. 11-13    | OPI-GA, RN, 15 robots, 1.4 m arena, generation logs |
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from .config import ALGORITHMS, DEFAULT_LEARNING_TIME_S, SimConfig
+from .errors import ConfigError
+from .layouts import ENVIRONMENTS
+
+
+@dataclass(frozen=True)
+class SweepConfig:
+    """Sizes of every experiment grid (the `[sweep]` table of a config file)."""
+
+    learning_times_s: tuple[float, ...] = (20, 30, 40, 50, 60, 70, 80, 90, 100, 110)
+    learning_population: int = 10
+    learning_trials: int = 30
+    comparison_populations: tuple[int, ...] = (5, 10, 15)
+    comparison_trials: int = 50
+    generalization_population: int = 15
+    generalization_trials: int = 50
+    generalization_seeds: tuple[int, ...] = (11, 15)
+    behaviour_populations: tuple[int, ...] = (15, 10)
+    behaviour_trials: int = 10
+    encounter_population: int = 15
+    encounter_trials: int = 50
+    encounter_arena_side_m: float = 1.4
+    envs: tuple[str, ...] = ENVIRONMENTS
+    algorithms: tuple[str, ...] = ALGORITHMS
+    memory_budget_mb: float = 1024.0
+
+    def __post_init__(self):
+        for name in ("envs", "algorithms"):
+            allowed = ENVIRONMENTS if name == "envs" else ALGORITHMS
+            bad = [v for v in getattr(self, name) if v not in allowed]
+            if bad:
+                raise ConfigError(f"sweep.{name}: unknown {bad[0]!r}; choose from {allowed}")
+        for name in (
+            "learning_population",
+            "learning_trials",
+            "comparison_trials",
+            "generalization_population",
+            "generalization_trials",
+            "behaviour_trials",
+            "encounter_population",
+            "encounter_trials",
+        ):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")
+        for name in ("comparison_populations", "behaviour_populations"):
+            if any(v <= 0 for v in getattr(self, name)):
+                raise ConfigError(f"sweep.{name} must be positive integers")
+        if any(v <= 0 for v in self.learning_times_s):
+            raise ConfigError("sweep.learning_times_s must be positive")
+        if len(self.generalization_seeds) != 2:
+            raise ConfigError("sweep.generalization_seeds must be two layout seeds")
+        if self.encounter_arena_side_m <= 0 or self.memory_budget_mb <= 0:
+            raise ConfigError("sweep.encounter_arena_side_m and memory_budget_mb must be positive")
+
+
+@dataclass(frozen=True)
+class Cell:
+    """One grid point."""
+
+    experiment: str
+    algorithm: str
+    env: str
+    population: int
+    learning_time_s: float
+    env_seed: int
+    arena_side_m: float
+    n_trials: int
+    phase: str = "main"
+    start_from_phase: str | None = None  # phase whose end states this cell starts from
+
+
+@dataclass(frozen=True)
+class Experiment:
+    name: str
+    paper: str
+    description: str
+    cells: tuple[Cell, ...] = field(default_factory=tuple)
+
+
+PRESETS = ("paper", "quick")
+EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
+_DESCRIPTIONS = {
+    "learning-time": ("Tables 2-4", "OPI-GA learning-time sweep per environment"),
+    "comparison": ("Figs. 3-5", "all algorithms x environments x populations"),
+    "generalization": ("Figs. 6-8", "seed-11 layout, then seed 15 from its end states"),
+    "behaviour": ("Figs. 2, 9, 10", "OPI-GA generation logs, Urban, 15 and 10 robots"),
+    "encounters": ("Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena"),
+}
+
+
+def preset(name: str) -> tuple[SimConfig, SweepConfig]:
+    """Base simulation config and grid sizes of a preset."""
+    if name == "paper":
+        return SimConfig(), SweepConfig()
+    if name == "quick":
+        return SimConfig(duration_s=60.0), SweepConfig(
+            learning_times_s=(20, 50, 80, 110),
+            learning_trials=3,
+            comparison_trials=3,
+            generalization_trials=3,
+            behaviour_trials=2,
+            encounter_trials=3,
+        )
+    raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
+
+
+def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
+    """The cells of one named experiment."""
+    if name not in EXPERIMENTS:
+        raise ConfigError(f"unknown experiment {name!r}; see --list ({', '.join(EXPERIMENTS)})")
+    side = base.layout.side_m
+    seed = base.env_seed
+    lt = {env: base.opiga.learning_time_s or DEFAULT_LEARNING_TIME_S[env] for env in sweep.envs}
+    cells = []
+    if name == "learning-time":
+        for env in sweep.envs:
+            for t in sweep.learning_times_s:
+                cells.append(
+                    Cell(
+                        name,
+                        "opiga",
+                        env,
+                        sweep.learning_population,
+                        float(t),
+                        seed,
+                        side,
+                        sweep.learning_trials,
+                    )
+                )
+    elif name == "comparison":
+        for alg in sweep.algorithms:
+            for n in sweep.comparison_populations:
+                for env in sweep.envs:
+                    cells.append(
+                        Cell(name, alg, env, n, lt[env], seed, side, sweep.comparison_trials)
+                    )
+    elif name == "generalization":
+        first, second = sweep.generalization_seeds
+        for alg in sweep.algorithms:
+            for env in sweep.envs:
+                for k, s in enumerate((first, second)):
+                    cells.append(
+                        Cell(
+                            name,
+                            alg,
+                            env,
+                            sweep.generalization_population,
+                            lt[env],
+                            s,
+                            side,
+                            sweep.generalization_trials,
+                            phase=f"seed{s}",
+                            start_from_phase=f"seed{first}" if k else None,
+                        )
+                    )
+    elif name == "behaviour":
+        for n in sweep.behaviour_populations:
+            cells.append(
+                Cell(
+                    name,
+                    "opiga",
+                    "urban",
+                    n,
+                    lt.get("urban", DEFAULT_LEARNING_TIME_S["urban"]),
+                    seed,
+                    side,
+                    sweep.behaviour_trials,
+                )
+            )
+    elif name == "encounters":
+        cells.append(
+            Cell(
+                name,
+                "opiga",
+                "rn",
+                sweep.encounter_population,
+                lt.get("rn", DEFAULT_LEARNING_TIME_S["rn"]),
+                seed,
+                sweep.encounter_arena_side_m,
+                sweep.encounter_trials,
+            )
+        )
+    paper, description = _DESCRIPTIONS[name]
+    return Experiment(name, paper, description, tuple(cells))

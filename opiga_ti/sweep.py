@@ -1,0 +1,448 @@
+"""`python -m opiga_ti.sweep`: every experiment of the paper from one command, resumable.
+
+Each experiment's trials run in chunks (cells sharing algorithm, population,
+arena and phase batch into one world; a memory budget splits larger ones).
+Every finished chunk is written atomically under `<out>/<experiment>/chunks/`;
+running the same command again skips finished chunks, so an interrupted sweep
+ends with tables identical to an uninterrupted one. The experiment's tables
+(`trials.parquet`, `generations.parquet`, `trace.parquet`) are rebuilt from
+the chunks at its end, in grid order.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import hashlib
+import json
+import os
+import shutil
+import subprocess
+import sys
+import time
+from datetime import datetime, timezone
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from . import __version__, kernels
+from .cli import fail, run_cli
+from .config import SimConfig, merge, to_dict
+from .errors import ConfigError
+from .experiments import EXPERIMENTS, PRESETS, Cell, SweepConfig, build, preset
+from .layouts import generate_layout
+from .rng import string_key, trial_seeds
+from .simulator import simulate
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
+
+ROBOT_BYTES = 400  # per robot slot: ~70 four-byte fields plus sensing buffers
+OBJECT_BYTES = 24
+
+
+# ---------------------------------------------------------------- files
+def write_atomic(path: Path, write) -> None:
+    """Call write(tmp_path), then rename onto `path` (no half-written files)."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = path.with_name(f".{path.name}.tmp-{os.getpid()}")
+    write(tmp)
+    os.replace(tmp, path)
+
+
+def write_parquet(df: pd.DataFrame, path: Path) -> None:
+    write_atomic(path, lambda p: df.to_parquet(p, index=False))
+
+
+def write_json(obj, path: Path) -> None:
+    write_atomic(path, lambda p: p.write_text(json.dumps(obj, indent=1, default=str) + "\n"))
+
+
+def git_revision() -> str:
+    try:
+        out = subprocess.run(
+            ["git", "rev-parse", "--short", "HEAD"],
+            cwd=Path(__file__).resolve().parent,
+            capture_output=True,
+            text=True,
+            timeout=5,
+        )
+        return out.stdout.strip() or "unknown"
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+
+
+# ---------------------------------------------------------------- chunks
+@dataclasses.dataclass
+class Chunk:
+    """Trials of several cells that run in one world."""
+
+    name: str
+    cells: list  # of (Cell, first trial index within the cell, n trials)
+    config: SimConfig
+
+    @property
+    def n_trials(self) -> int:
+        return sum(n for _, _, n in self.cells)
+
+    @property
+    def robot_steps(self) -> int:
+        return self.n_trials * self.config.n_robots * self.config.n_steps
+
+
+def cell_key(cell: Cell) -> tuple:
+    """Integers naming a grid cell, for its trials' seeds."""
+    return (
+        string_key(cell.experiment),
+        string_key(cell.algorithm),
+        string_key(cell.env),
+        cell.population,
+        int(round(cell.learning_time_s * 1000)),
+        cell.env_seed,
+        int(round(cell.arena_side_m * 1000)),
+        string_key(cell.phase),
+    )
+
+
+def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
+    """Group cells into chunks and split each to fit the memory budget."""
+    groups: dict = {}
+    for cell in cells:
+        groups.setdefault(
+            (cell.algorithm, cell.population, cell.arena_side_m, cell.phase), []
+        ).append(cell)
+    chunks = []
+    for (alg, n, side, phase), members in groups.items():
+        config = base.replace(
+            algorithm=alg,
+            n_robots=n,
+            env=members[0].env,
+            layout=dataclasses.replace(base.layout, side_m=side),
+        )
+        per_trial = ROBOT_BYTES * n + OBJECT_BYTES * 128 + 4 * config.scaam.cells_per_side**2
+        if alg == "las":
+            per_trial += 4 * n * config.las.cells_per_side**2
+        max_trials = max(1, int(budget_mb * 2**20 // per_trial))
+        pieces, current, used = [], [], 0
+        for cell in members:
+            first = 0
+            while first < cell.n_trials:
+                take = min(cell.n_trials - first, max_trials - used)
+                current.append((cell, first, take))
+                used += take
+                first += take
+                if used == max_trials:
+                    pieces.append(current)
+                    current, used = [], 0
+        if current:
+            pieces.append(current)
+        for k, piece in enumerate(pieces):
+            name = f"{alg}-n{n}-side{side:g}-{phase}-{k}"
+            chunks.append(Chunk(name, piece, config.replace(n_trials=sum(p[2] for p in piece))))
+    return chunks
+
+
+def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) -> float:
+    """Simulate one chunk and write its tables; returns wall seconds."""
+    t0 = time.perf_counter()
+    layouts, index_of = [], {}
+    layout_index, seeds, learning, trial_in_cell = [], [], [], []
+    for cell, first, n in chunk.cells:
+        key = (cell.env, cell.env_seed)
+        if key not in index_of:
+            index_of[key] = len(layouts)
+            layouts.append(generate_layout(cell.env, cell.env_seed, chunk.config.layout))
+        layout_index += [index_of[key]] * n
+        seeds.append(trial_seeds(chunk.config.seed, cell_key(cell), n, first=first))
+        learning += [cell.learning_time_s] * n
+        trial_in_cell += list(range(first, first + n))
+    initial = None
+    start_from = chunk.cells[0][0].start_from_phase
+    if start_from is not None:
+        source = (
+            out / "chunks" / f"{chunk.name.replace(chunk.cells[0][0].phase, start_from)}.state.npz"
+        )
+        if not source.exists():
+            raise ConfigError(f"missing end states {source.name} for {chunk.name}")
+        with np.load(source) as data:
+            initial = {k: data[k] for k in data.files} or None
+    result = simulate(
+        chunk.config.replace(trace_every=trace_every),
+        seeds=np.concatenate(seeds),
+        initial_state=initial,
+        arch=arch,
+        layouts=layouts,
+        layout_index=np.array(layout_index),
+        learning_time_s=np.array(learning, dtype=np.float64),
+        progress=progress,
+    )
+    labels = pd.DataFrame(
+        {
+            "experiment": [c.experiment for c, _, n in chunk.cells for _ in range(n)],
+            "phase": [c.phase for c, _, n in chunk.cells for _ in range(n)],
+            "batch_trial": np.arange(chunk.n_trials),
+            "trial_index": trial_in_cell,
+        }
+    )
+    trials = pd.concat([labels, result.trials.drop(columns=["trial"])], axis=1)
+    trials = trials.rename(columns={"trial_index": "trial"})
+    base = out / "chunks" / chunk.name
+    if result.generations is not None:
+        gen = result.generations.rename(columns={"trial": "batch_trial"})
+        keep = [
+            "batch_trial",
+            "experiment",
+            "phase",
+            "env",
+            "env_seed",
+            "algorithm",
+            "population",
+            "learning_time_s",
+            "trial",
+            "seed",
+        ]
+        gen = trials[keep].merge(gen, on="batch_trial").drop(columns=["batch_trial"])
+        write_parquet(gen, base.with_suffix(".generations.parquet"))
+    if result.trace is not None:
+        tr = result.trace.rename(columns={"trial": "batch_trial"})
+        tr = (
+            trials[
+                ["batch_trial", "experiment", "phase", "env", "algorithm", "population", "trial"]
+            ]
+            .merge(tr, on="batch_trial")
+            .drop(columns=["batch_trial"])
+        )
+        write_parquet(tr, base.with_suffix(".trace.parquet"))
+    if result.end_state:
+        write_atomic(
+            base.with_suffix(".state.npz"), lambda p: np.savez(open(p, "wb"), **result.end_state)
+        )
+    for layout in result.layouts:
+        path = out / "layouts" / f"{layout.env}-{layout.env_seed}.json"
+        if not path.exists():
+            write_atomic(path, lambda p, lay=layout: p.write_text(lay.to_json()))
+    wall = time.perf_counter() - t0
+    trials["chunk"] = chunk.name
+    trials["chunk_wall_s"] = wall
+    # The trials table is written last: its presence marks the chunk finished.
+    write_parquet(trials.drop(columns=["batch_trial"]), base.with_suffix(".trials.parquet"))
+    return wall
+
+
+def _fingerprint(resolved: dict) -> str:
+    return hashlib.sha256(json.dumps(resolved, sort_keys=True, default=str).encode()).hexdigest()[
+        :16
+    ]
+
+
+def run_experiment(name, base, sweep, out_root: Path, arch, trace_every, force, bar) -> dict:
+    """Run (or resume) one experiment; returns its manifest."""
+    exp = build(name, base, sweep)
+    out = out_root / name
+    resolved = {
+        "experiment": name,
+        "sim": to_dict(base),
+        "sweep": dataclasses.asdict(sweep),
+        "trace_every": trace_every,
+    }
+    fingerprint = _fingerprint(resolved)
+    manifest_path = out / "manifest.json"
+    if manifest_path.exists():
+        old = json.loads(manifest_path.read_text())
+        if old.get("fingerprint") != fingerprint:
+            if not force:
+                raise ConfigError(
+                    f"{out} holds results of a different configuration; use --force to replace "
+                    "them or --out for a new folder"
+                )
+            shutil.rmtree(out)
+    elif out.exists() and force:
+        shutil.rmtree(out)
+    started = datetime.now(timezone.utc).isoformat(timespec="seconds")
+    manifest = {
+        "experiment": name,
+        "paper": exp.paper,
+        "description": exp.description,
+        "fingerprint": fingerprint,
+        "status": "running",
+        "package_version": __version__,
+        "git_revision": git_revision(),
+        "taichi_version": ".".join(map(str, kernels.backend.ti.__version__)),
+        "arch": arch,
+        "root_seed": base.seed,
+        "started": started,
+        "resolved_config": resolved,
+    }
+    write_json(manifest, manifest_path)
+    chunks = plan_chunks(exp.cells, base, sweep.memory_budget_mb)
+    # Chunks that others start from run first (generalization: seed 11 before 15).
+    chunks.sort(key=lambda c: c.cells[0][0].start_from_phase is not None)
+    t0 = time.perf_counter()
+    for chunk in chunks:
+        done = out / "chunks" / f"{chunk.name}.trials.parquet"
+        if done.exists():
+            bar.update(chunk.robot_steps)
+            continue
+        bar.set_postfix_str(f"{name}: {chunk.name}")
+        run_chunk(chunk, out, arch, trace_every, bar.update)
+    wall = time.perf_counter() - t0
+    order = {c.name: k for k, c in enumerate(plan_chunks(exp.cells, base, sweep.memory_budget_mb))}
+    tables = {}
+    for kind in ("trials", "generations", "trace"):
+        parts = sorted(
+            (out / "chunks").glob(f"*.{kind}.parquet"),
+            key=lambda p: order.get(p.name.split(".")[0], 1 << 30),
+        )
+        if parts:
+            df = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
+            sort = [
+                "experiment",
+                "phase",
+                "env",
+                "algorithm",
+                "population",
+                "learning_time_s",
+                "trial",
+            ]
+            if kind == "trials":
+                df = df.sort_values(sort, kind="stable").reset_index(drop=True)
+                tables[kind] = df
+                write_parquet(df.drop(columns=["chunk", "chunk_wall_s"]), out / "trials.parquet")
+            else:
+                extra = ["generation", "robot"] if kind == "generations" else ["step", "robot"]
+                df = df.sort_values(sort + extra, kind="stable").reset_index(drop=True)
+                write_parquet(df, out / f"{kind}.parquet")
+    trials = tables.get("trials")
+    manifest.update(
+        status="complete",
+        finished=datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        wall_s_this_run=round(wall, 3),
+        chunk_wall_s_total=round(float(trials.groupby("chunk")["chunk_wall_s"].first().sum()), 3),
+        chunks=len(order),
+        trials=int(len(trials)),
+        robot_steps=int((trials["population"] * np.rint(trials["duration_s"] / base.dt_s)).sum()),
+        seeds={"root": base.seed, "rule": "SeedSequence([root, *cell_key, trial])"},
+    )
+    write_json(manifest, manifest_path)
+    return manifest
+
+
+def load_config_file(path: str, base: SimConfig, sweep: SweepConfig):
+    """Apply a TOML file: top-level keys and tables override SimConfig, `[sweep]` the grids."""
+    try:
+        data = tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"config file {path} not found") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    sweep_part = data.pop("sweep", {})
+    return merge(base, data), merge(sweep, sweep_part, prefix="sweep.")
+
+
+def parse_args(argv):
+    p = argparse.ArgumentParser(
+        prog="python -m opiga_ti.sweep",
+        description="Run the paper's experiments (default: all of them, preset 'paper').",
+    )
+    p.add_argument(
+        "--experiment",
+        action="append",
+        metavar="NAME",
+        help="run this experiment (repeatable; default: all); see --list",
+    )
+    p.add_argument("--preset", default="paper", help=f"grid sizes: {', '.join(PRESETS)}")
+    p.add_argument("--trials", type=int, help="trials per grid cell, for every experiment")
+    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--out", help="output folder (default runs/<preset>)")
+    p.add_argument("--config", metavar="FILE.toml", help="override any config field")
+    p.add_argument(
+        "--arch",
+        default=os.environ.get("OPIGA_ARCH", "cpu"),
+        help="cpu, cuda or vulkan (default: $OPIGA_ARCH or cpu)",
+    )
+    p.add_argument("--list", action="store_true", help="list the experiments and exit")
+    p.add_argument("--force", action="store_true", help="replace results of another config")
+    p.add_argument(
+        "--trace-every",
+        type=int,
+        default=0,
+        metavar="K",
+        help="also write trace.parquet, every K steps",
+    )
+    p.add_argument("--no-figures", action="store_true", help="skip figures and report")
+    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+
+    def error(message):
+        fail(message)
+
+    p.error = error
+    return p.parse_args(argv)
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    base, sweep = preset(args.preset)
+    if args.list:
+        for name in EXPERIMENTS:
+            exp = build(name, base, sweep)
+            trials = sum(c.n_trials for c in exp.cells)
+            print(
+                f"{name:<15} {exp.paper:<15} {len(exp.cells):>3} cells {trials:>5} trials  "
+                f"{exp.description}"
+            )
+        return 0
+    if args.arch not in kernels.ARCHES:
+        fail(f"unknown arch {args.arch!r}; choose one of {', '.join(kernels.ARCHES)}")
+    if args.trials is not None and args.trials <= 0:
+        fail(f"--trials must be positive, got {args.trials}")
+    if args.trace_every < 0:
+        fail(f"--trace-every must be >= 0, got {args.trace_every}")
+    names = args.experiment or list(EXPERIMENTS)
+    for name in names:
+        if name not in EXPERIMENTS:
+            fail(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
+    if args.config:
+        base, sweep = load_config_file(args.config, base, sweep)
+    base = base.replace(seed=args.seed)
+    if args.trials is not None:
+        sweep = dataclasses.replace(
+            sweep,
+            **{
+                f.name: args.trials for f in dataclasses.fields(sweep) if f.name.endswith("_trials")
+            },
+        )
+    out = Path(args.out or f"runs/{args.preset}")
+    kernels.init(args.arch)
+    from tqdm import tqdm
+
+    total = 0
+    for name in names:
+        chunks = plan_chunks(build(name, base, sweep).cells, base, sweep.memory_budget_mb)
+        total += sum(c.robot_steps for c in chunks)
+    t0 = time.perf_counter()
+    with tqdm(
+        total=total,
+        unit="robot-step",
+        unit_scale=True,
+        disable=args.no_progress,
+        desc="sweep",
+        dynamic_ncols=True,
+    ) as bar:
+        for name in names:
+            run_experiment(name, base, sweep, out, args.arch, args.trace_every, args.force, bar)
+    wall = time.perf_counter() - t0
+    print(f"{len(names)} experiment(s), {total / 1e6:.0f} M robot-steps in {wall:.1f} s -> {out}")
+    if not args.no_figures:
+        try:
+            from .figures import build_all
+        except ImportError:
+            return 0
+        build_all(out)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli(main))
