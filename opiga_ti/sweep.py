@@ -216,10 +216,13 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
             .drop(columns=["batch_trial"])
         )
         write_parquet(tr, base.with_suffix(".trace.parquet"))
-    if result.end_state:
-        write_atomic(
-            base.with_suffix(".state.npz"), lambda p: np.savez(open(p, "wb"), **result.end_state)
-        )
+    if any(c.phase != "main" and c.start_from_phase is None for c, _, _ in chunk.cells):
+        # A phase others start from: keep its end states (empty for memoryless controllers).
+        def save_state(p):
+            with open(p, "wb") as fh:
+                np.savez(fh, **result.end_state)
+
+        write_atomic(base.with_suffix(".state.npz"), save_state)
     for layout in result.layouts:
         path = out / "layouts" / f"{layout.env}-{layout.env_seed}.json"
         if not path.exists():
