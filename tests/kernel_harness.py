@@ -1,0 +1,65 @@
+"""Test kernels that call the in-kernel controller functions on a prepared world."""
+
+from opiga_ti.kernels.backend import ti
+from opiga_ti.kernels import physics, steering
+
+
+@ti.kernel
+def opiga_find(w: ti.template(), n: ti.i32, step: ti.i32):
+    for i in range(n):
+        steering._func_opiga_find(w, 0, i, step)
+
+
+@ti.kernel
+def opiga_search(w: ti.template(), n: ti.i32, step: ti.i32):
+    for i in range(n):
+        steering._func_opiga_search(w, 0, i, step)
+
+
+@ti.kernel
+def opiga_clock(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
+    for t, i in ti.ndrange(n_trials, n):
+        steering._func_opiga_clock(w, t, i, step)
+
+
+@ti.kernel
+def encounter(w: ti.template(), i: ti.i32, j: ti.i32):
+    physics._func_encounter(w, 0, i, j)
+
+
+@ti.kernel
+def crw_turns(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
+    for t, i in ti.ndrange(n_trials, n):
+        steering._func_crw_turn(w, t, i, step)
+
+
+@ti.kernel
+def levy_draws(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
+    for t, i in ti.ndrange(n_trials, n):
+        w.run_left[t, i] = 0.0
+        steering._func_levy_search(w, t, i, step)
+
+
+@ti.kernel
+def las_update(w: ti.template(), cell: ti.i32, reward: ti.i32):
+    if reward == 1:
+        steering._func_las_reward(w, 0, 0, cell)
+    else:
+        steering._func_las_penalise(w, 0, 0, cell)
+
+
+@ti.kernel
+def las_choose(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
+    for t, i in ti.ndrange(n_trials, n):
+        steering._func_las_choose(w, t, i, step)
+
+
+@ti.kernel
+def scaam_mark_and_evaporate(w: ti.template(), n: ti.i32, mark: ti.i32, evaporate: ti.i32):
+    if evaporate == 1:
+        side = w.marks.shape[1]
+        for cx, cy in ti.ndrange(side, side):
+            steering._func_scaam_evaporate(w, 0, cx, cy)
+    if mark == 1:
+        for i in range(n):
+            steering._func_scaam_mark(w, 0, i)
