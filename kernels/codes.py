@@ -92,7 +92,9 @@ IP_LAS_TIMEOUT = 6  # steps
 IP_SCAAM_CELLS = 7  # cells per side
 IP_SCAAM_EVERY = 8  # steps between marks / decisions
 IP_GRID_N = 9  # obstacle grid cells per side in use
-N_IP = 10
+IP_SCAAM_ON_ENTRY = 10  # 1: SCAAM also marks and decides on entering a cell
+IP_SCAAM_PREFER_AHEAD = 11  # 1: SCAAM keeps its heading when the cell ahead ties
+N_IP = 12
 
 # Benchmark-only switches that compile a phase out (kernels take them as templates).
 ABLATE_RAYS = 1  # no static-obstacle ray tracing

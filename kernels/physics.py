@@ -155,8 +155,7 @@ def _func_sense_end(w: ti.template(), t, i, step, rd, gap, ctrl: ti.template()):
     w.reading[t, i, 2] = rd[2]
     w.contact[t, i] = contact
     if ti.static(ctrl == CTRL_SCAAM):
-        if step % w.ip[IP_SCAAM_EVERY] == 0:
-            _func_scaam_mark(w, t, i)
+        _func_scaam_mark(w, t, i, step)
 
 
 @ti.func

@@ -10,7 +10,8 @@ Each controller's in-kernel part is here, selected at compile time by `ctrl`:
   (`opiga_ti.controllers.opiga`).
 - LAS: target cell from a per-robot probability vector, travel, CRW dwell,
   linear reward-penalty update.
-- SCAAM: shared visit marks per trial; turn towards the least-marked neighbour.
+- SCAAM: shared visit marks per trial (each mark interval, and on entering a
+  cell); turn towards the least-marked neighbour.
 
 Robot headings are unit vectors `w.dirv`; search turns are multiples of 90 degrees.
 """
@@ -50,6 +51,8 @@ from .codes import (
     IP_LAS_TIMEOUT,
     IP_SCAAM_CELLS,
     IP_SCAAM_EVERY,
+    IP_SCAAM_ON_ENTRY,
+    IP_SCAAM_PREFER_AHEAD,
     IP_WINDOW,
     LAS_DWELL,
     LAS_TRAVEL,
@@ -290,15 +293,32 @@ def _func_scaam_evaporate(w: ti.template(), t, cx, cy):
 
 
 @ti.func
-def _func_scaam_mark(w: ti.template(), t, i):
+def _func_scaam_mark(w: ti.template(), t, i, step):
+    """One mark in the robot's cell every mark interval and, with IP_SCAAM_ON_ENTRY, on
+    entering a new cell. Marks are whole units added atomically: order-independent."""
     cx, cy = _func_scaam_cell(w, w.pos[t, i])
-    ti.atomic_add(w.marks[t, cx, cy], 1.0)
+    mark = step % w.ip[IP_SCAAM_EVERY] == 0
+    if w.ip[IP_SCAAM_ON_ENTRY] == 1 and not mark:
+        px, py = _func_scaam_cell(w, w.pos_prev[t, i])
+        mark = px != cx or py != cy
+    if mark:
+        ti.atomic_add(w.marks[t, cx, cy], 1.0)
 
 
 @ti.func
 def _func_scaam_search(w: ti.template(), t, i, step):
-    """Turn towards the 4-neighbour cell with the fewest marks (ties at random)."""
-    if step % w.ip[IP_SCAAM_EVERY] == 0:
+    """Turn towards the 4-neighbour cell with the fewest marks, every mark interval
+    and (with IP_SCAAM_ON_ENTRY) on entering a cell.
+
+    Ties at random, except that an axis-aligned robot keeps going when the cell
+    ahead is among the least marked (when IP_SCAAM_PREFER_AHEAD is on).
+    """
+    decide = step % w.ip[IP_SCAAM_EVERY] == 0
+    if w.ip[IP_SCAAM_ON_ENTRY] == 1 and not decide:
+        cx0, cy0 = _func_scaam_cell(w, w.pos[t, i])
+        px, py = _func_scaam_cell(w, w.pos_prev[t, i])
+        decide = px != cx0 or py != cy0
+    if decide:
         n = w.ip[IP_SCAAM_CELLS]
         h = w.fp[FP_SCAAM_CELL]
         cx, cy = _func_scaam_cell(w, w.pos[t, i])
@@ -317,7 +337,18 @@ def _func_scaam_search(w: ti.template(), t, i, step):
                         ties = 1
                     elif m == best:
                         ties += 1
-        if ties > 0:
+        # The cell straight ahead wins a tie (IP_SCAAM_PREFER_AHEAD), else ties at random.
+        d = w.dirv[t, i]
+        ax = cx + ti.cast(ti.round(d[0]), ti.i32)
+        ay = cy + ti.cast(ti.round(d[1]), ti.i32)
+        ahead_best = 0
+        if w.ip[IP_SCAAM_PREFER_AHEAD] == 1 and ti.abs(d[0]) + ti.abs(d[1]) < 1.0 + 1e-3:
+            if 0 <= ax < n and 0 <= ay < n:
+                centre = ti.Vector([(ax + 0.5) * h, (ay + 0.5) * h])
+                if _func_clearance(w, lay, centre) >= w.fp[FP_RADIUS]:
+                    if w.marks[t, ax, ay] == best:
+                        ahead_best = 1
+        if ties > 0 and ahead_best == 0:
             u = _func_uniform(w.tseed[t], i, step, S_SCAAM_TIE)
             pick = ti.min(ti.cast(u * ties, ti.i32), ties - 1)
             seen = 0

@@ -86,6 +86,8 @@ class ScaamConfig:
     cells_per_side: int = 20
     half_life_s: float = 60.0
     mark_interval_s: float = 1.0
+    on_cell_entry: bool = True  # also mark, and decide, on entering a new cell (README, Model)
+    prefer_ahead: bool = True  # the cell ahead wins a tie for fewest marks (README, Model)
 
 
 @dataclass(frozen=True)

@@ -22,6 +22,7 @@ from .rng import trial_seeds, uniform
 codes = kernels.codes
 _S_START_HEADING = 900
 PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
+PROGRESS_EVERY = 1024  # steps between progress callbacks
 REPORT_TIMES_S = (10, 30, 60, 150, 300)  # collections are also reported at these times
 
 
@@ -199,6 +200,8 @@ def _fill_params(world, config: SimConfig, layout: Layout, grid_n: int) -> None:
     ip[codes.IP_LAS_TIMEOUT] = steps(config.las.travel_timeout_s, dt)
     ip[codes.IP_SCAAM_CELLS] = config.scaam.cells_per_side
     ip[codes.IP_SCAAM_EVERY] = steps(config.scaam.mark_interval_s, dt)
+    ip[codes.IP_SCAAM_ON_ENTRY] = int(config.scaam.on_cell_entry)
+    ip[codes.IP_SCAAM_PREFER_AHEAD] = int(config.scaam.prefer_ahead)
     ip[codes.IP_GRID_N] = grid_n
     world.fp.from_numpy(fp)
     world.ip.from_numpy(ip)
@@ -395,7 +398,8 @@ def simulate(
             run's `end_state`), or None for a fresh start.
         arch: Taichi backend ("cpu", "cuda", "vulkan").
         threads: CPU threads (None: all).
-        progress: optional callable(steps_done) called after each kernel segment.
+        progress: optional callable(robot_steps_done), called after each kernel segment
+            (at least every PROGRESS_EVERY steps).
         layouts: explicit layouts instead of generated ones.
         layout_index: (n_trials,) the layout of each trial (default: the only one, or
             one per trial).
@@ -425,6 +429,8 @@ def simulate(
     k = config.trace_every
     if k:
         sync |= set(range(k, n_steps, k))
+    if progress is not None:
+        sync |= set(range(PROGRESS_EVERY, n_steps, PROGRESS_EVERY))
     sync = sorted(s for s in sync if 0 < s < n_steps) + [n_steps]
     frames = []
 
@@ -448,7 +454,7 @@ def simulate(
         kernels.backend.ti.sync()
         kernel_s += time.perf_counter() - t0
         if progress is not None:
-            progress(s1 - s0)
+            progress((s1 - s0) * batch.n_trials * batch.n_robots)
         if s1 < n_steps:
             if k and s1 % k == 0:
                 capture(s1)

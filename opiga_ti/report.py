@@ -1,0 +1,548 @@
+"""Tables 2-4, the paper-agreement checks and the markdown report of a sweep run.
+
+Pure functions on the tidy ``trials.parquet`` tables of a run (one row per trial):
+
+- :func:`learning_time_table` rebuilds the paper's Tables 2-4 (section 3.3): per learning time the
+  mean and standard deviation of objects collected and a two-sample t-test against the best one.
+- :func:`agreement` checks the paper's qualitative findings (sections 3.3, 4.2, 4.3) against the
+  numbers, on ``collected`` (the paper's metric) and on ``time_to_half_s`` (lower is better),
+  because in this simulator ``collected`` saturates at the number of objects.
+- :func:`render_report` writes ``report.md`` from what ``opiga_ti.figures`` built.
+
+``time_to_half_s`` is NaN when a trial never delivered half of its objects; every statistic here
+counts such a trial at its duration (:func:`metric_values`), a lower bound on its true value.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
+ENVS = ("rn", "pl", "urban")
+ENV_TITLES = {"rn": "RN", "pl": "PL", "urban": "Urban"}
+ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
+ALGO_TITLES = {"opiga": "OPI-GA", "crw": "CRW", "levy": "Levy", "las": "LAS", "scaam": "SCAAM"}
+METRICS = {"collected": 1, "time_to_half_s": -1}  # +1: higher is better, -1: lower is better
+METRIC_TITLES = {"collected": "objects collected", "time_to_half_s": "time to half (s)"}
+AGREES, DISAGREES, NOT_TESTED = "agrees", "disagrees", "not tested (missing data)"
+ALPHA = 0.05
+
+# Paper Tables 2-4, transcribed: learning time (s), mean, stdev, p-value (NaN: the "-" best row).
+_PAPER_ROWS = {
+    "rn": [
+        (20, 1.90, 1.348, None),
+        (30, 1.73, 1.172, 0.611),
+        (40, 1.17, 1.117, 0.025),
+        (50, 1.67, 1.516, 0.531),
+        (60, 1.53, 1.167, 0.265),
+        (70, 0.97, 0.999, 0.004),
+        (80, 1.43, 0.971, 0.130),
+        (90, 2.10, 1.626, 0.606),
+        (100, 1.37, 1.129, 0.102),
+        (110, 2.07, 1.388, 0.639),
+    ],
+    "pl": [
+        (20, 2.40, 1.567, 0.871),
+        (30, 2.33, 1.605, None),
+        (40, 1.97, 1.586, 0.377),
+        (50, 2.06, 1.530, 0.512),
+        (60, 2.17, 1.555, 0.684),
+        (70, 1.83, 1.206, 0.178),
+        (80, 1.63, 2.076, 0.150),
+        (90, 1.20, 1.126, 0.003),
+        (100, 2.00, 1.912, 0.468),
+        (110, 1.47, 1.383, 0.029),
+    ],
+    "urban": [
+        (20, 1.60, 1.354, 0.402),
+        (30, 1.13, 1.042, 0.019),
+        (40, 1.60, 1.453, 0.418),
+        (50, 1.90, 1.398, None),
+        (60, 1.57, 1.357, 0.353),
+        (70, 1.87, 1.279, 0.924),
+        (80, 1.40, 1.329, 0.161),
+        (90, 1.23, 1.073, 0.043),
+        (100, 1.10, 0.803, 0.009),
+        (110, 1.17, 1.177, 0.032),
+    ],
+}
+PAPER_TABLES = {
+    env: pd.DataFrame(rows, columns=["learning_time_s", "mean", "std", "p_value"]).astype(float)
+    for env, rows in _PAPER_ROWS.items()
+}
+PAPER_CHOICE_S = {"rn": 20.0, "pl": 30.0, "urban": 50.0}  # the learning times the paper selected
+LEARNING_COLUMNS = ["learning_time_s", "n", "mean", "std", "p_value", "best", "mean_time_to_half_s"]
+
+
+def metric_values(df: pd.DataFrame, metric: str) -> np.ndarray:
+    """One float per trial; ``time_to_half_s`` NaN (never reached) is set to ``duration_s``."""
+    v = df[metric].to_numpy(dtype=float)
+    if metric == "time_to_half_s":
+        v = np.where(np.isnan(v), df["duration_s"].to_numpy(dtype=float), v)
+    return v
+
+
+def ttest_p(a, b) -> tuple[float, str | None]:
+    """Two-sample t-test (equal variances, as the paper's) p-value and a note when it is special.
+
+    Returns:
+        ``(p, note)``: ``p = 1.0`` with a note when both samples are constant and equal (scipy
+        gives NaN), NaN with a note when a sample has fewer than two values.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.size < 2 or b.size < 2:
+        return math.nan, "fewer than 2 trials: no t-test"
+    if np.ptp(a) == 0 and np.ptp(b) == 0 and a[0] == b[0]:
+        return 1.0, "both samples constant and equal: p set to 1"
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p = float(stats.ttest_ind(a, b, equal_var=True).pvalue)
+    return p, None if math.isfinite(p) else "t-test undefined"
+
+
+def learning_time_table(trials_df: pd.DataFrame, env: str) -> pd.DataFrame:
+    """Paper Table 2/3/4 for one environment from OPI-GA learning-time trials.
+
+    Args:
+        trials_df: trials table with columns ``env``, ``learning_time_s``, ``collected``,
+            ``time_to_half_s``, ``duration_s`` (and ``algorithm``; only ``opiga`` rows are used).
+        env: ``rn``, ``pl`` or ``urban``.
+
+    Returns:
+        One row per learning time, ascending, columns ``LEARNING_COLUMNS``: ``n`` trials, ``mean``
+        and ``std`` (ddof=1) of ``collected``, ``p_value`` of :func:`ttest_p` against the best
+        learning time (highest mean, ties to the smaller time; its own ``p_value`` is NaN and
+        ``best`` True) and ``mean_time_to_half_s``. ``attrs["notes"]`` lists special p-values.
+    """
+    d = trials_df[trials_df["env"] == env]
+    if "algorithm" in d:
+        d = d[d["algorithm"] == "opiga"]
+    rows = []
+    for lt, g in d.groupby("learning_time_s", sort=True):
+        v = g["collected"].to_numpy(dtype=float)
+        rows.append(
+            {
+                "learning_time_s": float(lt),
+                "n": len(v),
+                "mean": v.mean(),
+                "std": v.std(ddof=1) if len(v) > 1 else math.nan,
+                "mean_time_to_half_s": metric_values(g, "time_to_half_s").mean(),
+                "values": v,
+            }
+        )
+    table = pd.DataFrame(rows, columns=[*LEARNING_COLUMNS, "values"])
+    table.attrs["notes"] = []
+    if table.empty:
+        return table[LEARNING_COLUMNS]
+    order = sorted(range(len(table)), key=lambda i: (-round(table["mean"][i], 12), i))
+    best = order[0]
+    table["best"] = [i == best for i in range(len(table))]
+    p_values = []
+    for i in range(len(table)):
+        if i == best:
+            p_values.append(math.nan)
+            continue
+        p, note = ttest_p(table["values"][i], table["values"][best])
+        p_values.append(p)
+        if note:
+            table.attrs["notes"].append(f"{table['learning_time_s'][i]:g} s: {note}")
+    table["p_value"] = p_values
+    notes = table.attrs["notes"]
+    table = table[LEARNING_COLUMNS].astype({"n": int, "best": bool})
+    table.attrs["notes"] = notes
+    return table
+
+
+# ----------------------------------------------------------------------------- agreement checks
+
+
+class _Missing(Exception):
+    """The data a claim needs is not in the run."""
+
+
+def _select(tables, experiment, **where) -> pd.DataFrame:
+    df = tables.get(experiment)
+    if df is None:
+        raise _Missing(f"no {experiment} experiment")
+    for col, val in where.items():
+        df = df[df[col] == val]
+    if df.empty:
+        raise _Missing(f"no {experiment} trials with {where}")
+    return df
+
+
+def _means(df, by, metric) -> pd.Series:
+    return pd.Series({k: metric_values(g, metric).mean() for k, g in df.groupby(by)})
+
+
+def _fmt(x: float) -> str:
+    return "nan" if not math.isfinite(x) else f"{x:.2f}"
+
+
+def _fmt_p(p: float) -> str:
+    return "n/a" if not math.isfinite(p) else f"{p:.3g}"
+
+
+def _close(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
+
+
+def _alg_means(means: pd.Series) -> str:
+    return ", ".join(f"{ALGO_TITLES.get(k, k)} {_fmt(v)}" for k, v in means.items())
+
+
+def _extreme(d, target, metric, want_best: bool) -> tuple[str, str]:
+    """Is ``target`` uniquely the best (or worst) algorithm of ``d`` by mean ``metric``?"""
+    means = _means(d, "algorithm", metric)
+    if target not in means or len(means) < 2:
+        raise _Missing(f"need {ALGO_TITLES[target]} and another algorithm")
+    score = means * METRICS[metric] * (1 if want_best else -1)  # higher score = "more extreme"
+    rivals = score.drop(target)
+    rival = rivals.idxmax()
+    ok = score[target] > rivals.max() and not _close(score[target], rivals.max())
+    tied = [ALGO_TITLES.get(k, k) for k in rivals.index if _close(rivals[k], score[target])]
+    p, note = ttest_p(
+        metric_values(d[d.algorithm == target], metric),
+        metric_values(d[d.algorithm == rival], metric),
+    )
+    word = "best" if want_best else "worst"
+    ev = f"means: {_alg_means(means)}; {ALGO_TITLES[target]} vs {ALGO_TITLES.get(rival, rival)}"
+    ev += f" (the {word} other) p={_fmt_p(p)}" + (f" [{note}]" if note else "")
+    if tied:
+        ev += f"; tied with {', '.join(tied)}"
+    return (AGREES if ok else DISAGREES), ev
+
+
+def _claim_opiga_worst_rn5(tables, metric):
+    return _extreme(_select(tables, "comparison", env="rn", population=5), "opiga", metric, False)
+
+
+def _claim_opiga_grows_rn(tables, metric):
+    d = _select(tables, "comparison", env="rn", algorithm="opiga")
+    means = _means(d, "population", metric)
+    if 5 not in means or 15 not in means:
+        raise _Missing("OPI-GA in RN needs populations 5 and 15")
+    sign = METRICS[metric]
+    grows = sign * (means[15] - means[5]) > 0 and not _close(means[15], means[5])
+    p, note = ttest_p(
+        metric_values(d[d.population == 5], metric), metric_values(d[d.population == 15], metric)
+    )
+    steps = np.diff(sign * means.to_numpy())
+    monotone = bool(np.all(steps > 0))
+    vals = metric_values(d, metric)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        rho = stats.spearmanr(d["population"], vals).statistic if np.ptp(vals) > 0 else math.nan
+    ev = ", ".join(f"pop {k}: {_fmt(v)}" for k, v in means.items())
+    ev += f"; 5 vs 15 p={_fmt_p(p)}" + (f" [{note}]" if note else "")
+    ev += f"; Spearman rho={_fmt(rho)}; {'monotone' if monotone else 'not monotone'}"
+    if metric == "collected":
+        per_robot = (d["collected"] / d["population"]).groupby(d["population"]).mean()
+        ev += "; per robot: " + ", ".join(f"pop {k}: {_fmt(v)}" for k, v in per_robot.items())
+    return (AGREES if grows else DISAGREES), ev
+
+
+def _claim_levy_best_rn(tables, metric):
+    d = _select(tables, "comparison", env="rn")
+    verdict, ev = _extreme(d, "levy", metric, True)
+    sign = METRICS[metric]
+    per_pop = []
+    for pop, g in d.groupby("population"):
+        m = _means(g, "algorithm", metric) * sign
+        per_pop.append(f"pop {pop}: {ALGO_TITLES.get(m.idxmax(), m.idxmax())}")
+    return verdict, f"pooled over populations, {ev}; best per population: {', '.join(per_pop)}"
+
+
+def _claim_opiga_like_las_pl(tables, metric):
+    d = _select(tables, "comparison", env="pl")
+    parts, ok, undefined = [], True, False
+    for pop, g in d.groupby("population"):
+        a = metric_values(g[g.algorithm == "opiga"], metric)
+        b = metric_values(g[g.algorithm == "las"], metric)
+        if a.size == 0 or b.size == 0:
+            continue
+        p, note = ttest_p(a, b)
+        undefined |= not math.isfinite(p)
+        ok &= math.isfinite(p) and p > ALPHA
+        parts.append(
+            f"pop {pop}: {_fmt(a.mean())} vs {_fmt(b.mean())}, p={_fmt_p(p)}"
+            + (f" [{note}]" if note else "")
+        )
+    if not parts or undefined:
+        raise _Missing("PL needs OPI-GA and LAS with >= 2 trials at a population")
+    return (AGREES if ok else DISAGREES), f"OPI-GA vs LAS (agrees if every p > {ALPHA}): " + (
+        "; ".join(parts)
+    )
+
+
+def _claim_opiga_best_urban15(tables, metric):
+    d = _select(tables, "comparison", env="urban", population=15)
+    return _extreme(d, "opiga", metric, True)
+
+
+def _seed_change(tables, metric):
+    """Per algorithm (mean at seed 15, mean at seed 11, signed improvement, p) in RN."""
+    d = _select(tables, "generalization", env="rn")
+    out = {}
+    for alg, g in d.groupby("algorithm"):
+        a = metric_values(g[g.env_seed == 11], metric)
+        b = metric_values(g[g.env_seed == 15], metric)
+        if a.size and b.size:
+            out[alg] = (b.mean(), a.mean(), METRICS[metric] * (b.mean() - a.mean()), ttest_p(a, b))
+    if not out:
+        raise _Missing("RN generalization needs seeds 11 and 15")
+    return out
+
+
+def _seed_text(change) -> str:
+    return "; ".join(
+        f"{ALGO_TITLES.get(k, k)} {_fmt(m11)} -> {_fmt(m15)} (p={_fmt_p(p)})"
+        for k, (m15, m11, _, (p, _n)) in change.items()
+    )
+
+
+def _claim_las_improves_most(tables, metric):
+    change = _seed_change(tables, metric)
+    if "las" not in change or len(change) < 2:
+        raise _Missing("need LAS and another algorithm at seeds 11 and 15")
+    gain = pd.Series({k: v[2] for k, v in change.items()})
+    rivals = gain.drop("las")
+    ok = gain["las"] > rivals.max() and not _close(gain["las"], rivals.max())
+    top = ALGO_TITLES.get(gain.idxmax(), gain.idxmax())
+    return (AGREES if ok else DISAGREES), f"RN seed 11 -> 15: {_seed_text(change)}; most: {top}"
+
+
+def _claim_all_improve(tables, metric):
+    change = _seed_change(tables, metric)
+    worse = [ALGO_TITLES.get(k, k) for k, v in change.items() if v[2] <= 0 or _close(v[0], v[1])]
+    ev = f"RN seed 11 -> 15: {_seed_text(change)}"
+    if worse:
+        ev += f"; not improved: {', '.join(worse)}"
+    return (DISAGREES if worse else AGREES), ev
+
+
+def _learning_claim(env):
+    def claim(tables, metric):
+        d = _select(tables, "learning-time", env=env)
+        table = learning_time_table(d, env)
+        choice = PAPER_CHOICE_S[env]
+        times = table["learning_time_s"].tolist()
+        if choice not in times:
+            raise _Missing(f"{choice:g} s not among the tested times {[f'{t:g}' for t in times]}")
+        if metric == "collected":
+            best = float(table.loc[table["best"], "learning_time_s"].iloc[0])
+            col = "mean"
+        else:
+            order = sorted(range(len(table)), key=lambda i: (table["mean_time_to_half_s"][i], i))
+            best, col = float(table["learning_time_s"][order[0]]), "mean_time_to_half_s"
+        vals = {lt: metric_values(g, metric) for lt, g in d.groupby("learning_time_s")}
+        p, note = ttest_p(vals[choice], vals[best])
+        at = dict(zip(table["learning_time_s"], table[col], strict=True))
+        ev = f"best {best:g} s (mean {_fmt(at[best])}); {choice:g} s mean {_fmt(at[choice])}"
+        if best != choice:
+            ev += f", p vs best={_fmt_p(p)}" + (f" [{note}]" if note else "")
+        return (AGREES if best == choice else DISAGREES), ev
+
+    return claim
+
+
+CLAIMS = [
+    ("RN: OPI-GA is the worst algorithm at population 5", _claim_opiga_worst_rn5),
+    ("RN: OPI-GA improves with population (5 -> 15)", _claim_opiga_grows_rn),
+    ("RN: Levy is the best algorithm", _claim_levy_best_rn),
+    ("PL: OPI-GA is close to LAS (no significant difference)", _claim_opiga_like_las_pl),
+    ("Urban: OPI-GA is the best algorithm at population 15", _claim_opiga_best_urban15),
+    ("Generalization (RN): LAS improves the most from seed 11 to 15", _claim_las_improves_most),
+    ("RN learning time: 20 s has the best mean", _learning_claim("rn")),
+    ("PL learning time: 30 s has the best mean", _learning_claim("pl")),
+    ("Urban learning time: 50 s has the best mean", _learning_claim("urban")),
+    ("Generalization (RN): every algorithm improves from seed 11 to 15", _claim_all_improve),
+]
+
+
+def agreement(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Verdict on each of the paper's findings, per metric.
+
+    Verdicts follow the direction of the means (for "best"/"worst" the algorithm must be strictly
+    ahead of every other; ties disagree); p-values in the evidence give the strength. The PL claim
+    is the exception: it agrees when no population shows a significant OPI-GA/LAS difference.
+
+    Args:
+        tables: experiment name -> its trials table (missing experiments may be left out).
+
+    Returns:
+        DataFrame with columns ``claim``, ``metric``, ``verdict`` (``agrees``, ``disagrees`` or
+        ``not tested (missing data)``) and ``evidence``; one row per claim and metric.
+    """
+    rows = []
+    for claim, check in CLAIMS:
+        for metric in METRICS:
+            try:
+                verdict, evidence = check(tables, metric)
+            except _Missing as e:
+                verdict, evidence = NOT_TESTED, str(e)
+            rows.append({"claim": claim, "metric": metric, "verdict": verdict, "evidence": evidence})
+    return pd.DataFrame(rows, columns=["claim", "metric", "verdict", "evidence"])
+
+
+def saturation(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    """Per experiment: trials, share with every object delivered, share that reached half."""
+    rows = []
+    for name, df in tables.items():
+        if df.empty:
+            continue
+        rows.append(
+            {
+                "experiment": name,
+                "trials": len(df),
+                "all_collected": float((df["collected"] >= df["objects"]).mean()),
+                "reached_half": float(df["time_to_half_s"].notna().mean()),
+                "collected_share": float((df["collected"] / df["objects"]).mean()),
+                "duration_s": float(df["duration_s"].max()),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+# ----------------------------------------------------------------------------- markdown
+
+
+def md_table(df: pd.DataFrame) -> str:
+    """A GitHub markdown table of ``df``'s values as they print (strings are kept)."""
+
+    def cell(v):
+        if isinstance(v, float | np.floating):
+            return "" if math.isnan(v) else f"{v:.3g}" if abs(v) < 1e-2 and v else f"{v:.3f}"
+        return str(v).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(map(str, df.columns)) + " |", "|" + "---|" * len(df.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in df.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def learning_markdown(ours: pd.DataFrame, env: str) -> str:
+    """Our Table 2/3/4 beside the paper's (outer join on learning time)."""
+    o = ours.copy()
+    o["p"] = [("-" if b else _fmt_p(p)) for b, p in zip(o["best"], o["p_value"], strict=True)]
+    paper = PAPER_TABLES[env].copy()
+    paper["p"] = ["-" if math.isnan(p) else f"{p:.3f}" for p in paper["p_value"]]
+    m = o.merge(paper, on="learning_time_s", how="outer", suffixes=("", "_paper"))
+    out = pd.DataFrame(
+        {
+            "learning time (s)": m["learning_time_s"].map(lambda v: f"{v:g}"),
+            "n": m["n"].map(lambda v: "" if pd.isna(v) else f"{int(v)}"),
+            "mean": m["mean"].map(_opt),
+            "std": m["std"].map(_opt),
+            "p-val": m["p"].fillna(""),
+            "mean t_half (s)": m["mean_time_to_half_s"].map(_opt),
+            "paper mean": m["mean_paper"].map(_opt),
+            "paper std": m["std_paper"].map(lambda v: "" if pd.isna(v) else f"{v:.3f}"),
+            "paper p-val": m["p_paper"].fillna(""),
+        }
+    )
+    text = md_table(out)
+    for note in ours.attrs.get("notes", []):
+        text += f"\n\nNote: p-value for {note}."
+    return text
+
+
+def _opt(v) -> str:
+    return "" if pd.isna(v) else f"{v:.2f}"
+
+
+def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+    rows = []
+    for name, m in manifests.items():
+        rc = m.get("resolved_config", {}) if isinstance(m, dict) else {}
+        sim = rc.get("sim", {})
+        df = tables.get(name)
+        per_cell = ""
+        if df is not None and not df.empty:
+            keys = ["phase", "env", "env_seed", "algorithm", "population", "learning_time_s"]
+            sizes = df.groupby(keys).size()
+            per_cell = f"{sizes.min()}" if sizes.min() == sizes.max() else f"{sizes.min()}-{sizes.max()}"
+        rows.append(
+            {
+                "experiment": name,
+                "paper": m.get("paper", ""),
+                "status": m.get("status", "?"),
+                "preset": m.get("preset", rc.get("preset", "not recorded")),
+                "trials": m.get("trials", ""),
+                "trials per cell": per_cell,
+                "duration (s)": sim.get("duration_s", ""),
+                "git revision": m.get("git_revision", ""),
+                "started": m.get("started", ""),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+def render_report(run_dir, manifests, tables, figures, learning, agree, skipped) -> str:
+    """The text of ``report.md``.
+
+    Args:
+        run_dir: the run directory (shown in the intro).
+        manifests: experiment -> manifest dict, for every experiment with a manifest.
+        tables: experiment -> trials table, complete experiments only.
+        figures: list of ``(relative_path, caption)`` in order.
+        learning: env -> :func:`learning_time_table` result.
+        agree: :func:`agreement` result.
+        skipped: experiment or figure -> reason, for what could not be built.
+    """
+    out = [f"# OPI-GA reproduction report\n\nRun directory: `{run_dir}`\n"]
+    if manifests:
+        out.append(md_table(_intro_rows(manifests, tables)) + "\n")
+    sat = saturation(tables)
+    if not sat.empty:
+        all_share = (sat["all_collected"] * sat["trials"]).sum() / sat["trials"].sum()
+        per = ", ".join(
+            f"{r.experiment} {100 * r.all_collected:.0f} %" for r in sat.itertuples(index=False)
+        )
+        out.append(
+            "## Saturation of the paper's metric\n\n"
+            f"In {100 * all_share:.1f} % of all {int(sat['trials'].sum())} trials every object "
+            f"was delivered to the nest before the trial ended ({per}); the paper's Webots robots "
+            "delivered about 2 of 20 objects in 600 s. `collected` (the paper's metric) therefore "
+            "saturates and hardly separates algorithms; every comparison also shows "
+            "`time_to_half_s`, the time until half of the objects were delivered (lower is "
+            "better; a trial that never got there is counted at its duration).\n\n"
+            + md_table(sat)
+            + "\n"
+        )
+    if skipped:
+        out.append("## Not built\n")
+        out += [f"- **{k}**: {v}" for k, v in skipped.items()]
+        out.append("")
+    out.append("## Figures\n")
+    for path, caption in figures:
+        out.append(f"![{path}]({path})\n\n*{caption}*\n")
+    if learning:
+        out.append("## Tables 2-4: OPI-GA learning time (ours beside the paper's)\n")
+        out.append(
+            "Mean and std (ddof=1) of objects collected; p-value of a two-sample t-test (equal "
+            "variances) against the best learning time (highest mean, '-'); paper columns "
+            "transcribed from its Tables 2-4.\n"
+        )
+        for env, table in learning.items():
+            out.append(f"### {ENV_TITLES[env]} (paper Table {2 + ENVS.index(env)})\n")
+            out.append(learning_markdown(table, env) + "\n")
+    out.append("## Agreement with the paper's findings\n")
+    out.append(
+        "Verdicts follow the direction of the means ('best'/'worst' must be strictly ahead of "
+        f"every other algorithm; ties disagree); p-values are two-sample t-tests. The PL claim "
+        f"agrees when no population has p <= {ALPHA}. `time_to_half_s` comparisons are inverted "
+        "(lower is better).\n"
+    )
+    wide = agree.pivot(index="claim", columns="metric", values="verdict")
+    wide = wide.reindex([c for c, _ in CLAIMS])[list(METRICS)].reset_index()
+    wide.columns = ["claim", "verdict on collected", "verdict on time_to_half_s"]
+    out.append(md_table(wide) + "\n")
+    out.append("### Evidence\n")
+    out.append(md_table(agree) + "\n")
+    return "\n".join(out)
