@@ -261,7 +261,14 @@ def _func_las_search(w: ti.template(), t, i, step):
                 goal = ti.Vector([(target % n + 0.5) * h, (target // n + 0.5) * h])
                 w.dirv[t, i] = (goal - p).normalized()
     if w.las_phase[t, i] == LAS_DWELL:
-        if step % w.ip[IP_CRW_EVERY] == 0:
+        target = w.las_target[t, i]
+        if _func_las_cell(w, p) != target:
+            if w.avoid_timer[t, i] == 0:  # the CRW left the cell: head back in
+                n = w.ip[IP_LAS_CELLS]
+                h = w.fp[FP_LAS_CELL]
+                goal = ti.Vector([(target % n + 0.5) * h, (target // n + 0.5) * h])
+                w.dirv[t, i] = (goal - p).normalized()
+        elif step % w.ip[IP_CRW_EVERY] == 0:
             _func_crw_turn(w, t, i, step)
         w.las_timer[t, i] -= 1
         if w.las_timer[t, i] <= 0:

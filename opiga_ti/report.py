@@ -193,6 +193,13 @@ def _close(a: float, b: float) -> bool:
     return math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-9)
 
 
+def _top(score: pd.Series, target) -> tuple[bool, list]:
+    """Whether ``target`` has the strictly highest score, and the keys tied with it."""
+    rivals = score.drop(target)
+    tied = [k for k in rivals.index if _close(rivals[k], score[target])]
+    return bool(score[target] > rivals.max() and not tied), tied
+
+
 def _alg_means(means: pd.Series) -> str:
     return ", ".join(f"{ALGO_TITLES.get(k, k)} {_fmt(v)}" for k, v in means.items())
 
@@ -203,10 +210,9 @@ def _extreme(d, target, metric, want_best: bool) -> tuple[str, str]:
     if target not in means or len(means) < 2:
         raise _Missing(f"need {ALGO_TITLES[target]} and another algorithm")
     score = means * METRICS[metric] * (1 if want_best else -1)  # higher score = "more extreme"
-    rivals = score.drop(target)
-    rival = rivals.idxmax()
-    ok = score[target] > rivals.max() and not _close(score[target], rivals.max())
-    tied = [ALGO_TITLES.get(k, k) for k in rivals.index if _close(rivals[k], score[target])]
+    rival = score.drop(target).idxmax()
+    ok, tied = _top(score, target)
+    tied = [ALGO_TITLES.get(k, k) for k in tied]
     p, note = ttest_p(
         metric_values(d[d.algorithm == target], metric),
         metric_values(d[d.algorithm == rival], metric),
@@ -312,10 +318,12 @@ def _claim_las_improves_most(tables, metric):
     if "las" not in change or len(change) < 2:
         raise _Missing("need LAS and another algorithm at seeds 11 and 15")
     gain = pd.Series({k: v[2] for k, v in change.items()})
-    rivals = gain.drop("las")
-    ok = gain["las"] > rivals.max() and not _close(gain["las"], rivals.max())
+    ok, tied = _top(gain, "las")
     top = ALGO_TITLES.get(gain.idxmax(), gain.idxmax())
-    return (AGREES if ok else DISAGREES), f"RN seed 11 -> 15: {_seed_text(change)}; most: {top}"
+    ev = f"RN seed 11 -> 15: {_seed_text(change)}; most: {top}"
+    if tied:
+        ev += f"; LAS tied with {', '.join(ALGO_TITLES.get(k, k) for k in tied)}"
+    return (AGREES if ok else DISAGREES), ev
 
 
 def _claim_all_improve(tables, metric):
@@ -335,19 +343,19 @@ def _learning_claim(env):
         times = table["learning_time_s"].tolist()
         if choice not in times:
             raise _Missing(f"{choice:g} s not among the tested times {[f'{t:g}' for t in times]}")
-        if metric == "collected":
-            best = float(table.loc[table["best"], "learning_time_s"].iloc[0])
-            col = "mean"
-        else:
-            order = sorted(range(len(table)), key=lambda i: (table["mean_time_to_half_s"][i], i))
-            best, col = float(table["learning_time_s"][order[0]]), "mean_time_to_half_s"
+        col = "mean" if metric == "collected" else "mean_time_to_half_s"
+        score = pd.Series(table[col].to_numpy(), index=times) * METRICS[metric]
+        best = float(score.index[np.argmax(score.to_numpy())])  # first: ties go to the smaller
+        ok, tied = _top(score, choice)
         vals = {lt: metric_values(g, metric) for lt, g in d.groupby("learning_time_s")}
         p, note = ttest_p(vals[choice], vals[best])
-        at = dict(zip(table["learning_time_s"], table[col], strict=True))
+        at = dict(zip(times, table[col], strict=True))
         ev = f"best {best:g} s (mean {_fmt(at[best])}); {choice:g} s mean {_fmt(at[choice])}"
         if best != choice:
             ev += f", p vs best={_fmt_p(p)}" + (f" [{note}]" if note else "")
-        return (AGREES if best == choice else DISAGREES), ev
+        if tied:
+            ev += f"; {choice:g} s tied with {', '.join(f'{t:g} s' for t in tied)}"
+        return (AGREES if ok else DISAGREES), ev
 
     return claim
 
@@ -387,8 +395,18 @@ def agreement(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
                 verdict, evidence = check(tables, metric)
             except _Missing as e:
                 verdict, evidence = NOT_TESTED, str(e)
-            rows.append({"claim": claim, "metric": metric, "verdict": verdict, "evidence": evidence})
+            rows.append(
+                {"claim": claim, "metric": metric, "verdict": verdict, "evidence": evidence}
+            )
     return pd.DataFrame(rows, columns=["claim", "metric", "verdict", "evidence"])
+
+
+_SAT_TITLES = {
+    "all_collected": "share with all objects collected",
+    "reached_half": "share that reached half",
+    "collected_share": "mean collected / objects",
+    "duration_s": "duration (s)",
+}
 
 
 def saturation(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
@@ -447,8 +465,12 @@ def learning_markdown(ours: pd.DataFrame, env: str) -> str:
         }
     )
     text = md_table(out)
+    groups: dict[str, list[str]] = {}
     for note in ours.attrs.get("notes", []):
-        text += f"\n\nNote: p-value for {note}."
+        when, what = note.split(": ", 1)
+        groups.setdefault(what, []).append(when)
+    for what, when in groups.items():
+        text += f"\n\nNote: {what} (p-value of {', '.join(when)} against the best)."
     return text
 
 
@@ -466,13 +488,15 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
         if df is not None and not df.empty:
             keys = ["phase", "env", "env_seed", "algorithm", "population", "learning_time_s"]
             sizes = df.groupby(keys).size()
-            per_cell = f"{sizes.min()}" if sizes.min() == sizes.max() else f"{sizes.min()}-{sizes.max()}"
+            per_cell = (
+                f"{sizes.min()}" if sizes.min() == sizes.max() else f"{sizes.min()}-{sizes.max()}"
+            )
         rows.append(
             {
                 "experiment": name,
                 "paper": m.get("paper", ""),
                 "status": m.get("status", "?"),
-                "preset": m.get("preset", rc.get("preset", "not recorded")),
+                "preset": m.get("preset", rc.get("preset", "")),
                 "trials": m.get("trials", ""),
                 "trials per cell": per_cell,
                 "duration (s)": sim.get("duration_s", ""),
@@ -497,7 +521,11 @@ def render_report(run_dir, manifests, tables, figures, learning, agree, skipped)
     """
     out = [f"# OPI-GA reproduction report\n\nRun directory: `{run_dir}`\n"]
     if manifests:
-        out.append(md_table(_intro_rows(manifests, tables)) + "\n")
+        intro = _intro_rows(manifests, tables)
+        if not intro["preset"].astype(bool).any():
+            intro = intro.drop(columns="preset")
+            out.append("The manifests do not record a preset name; trials and duration show it.\n")
+        out.append(md_table(intro) + "\n")
     sat = saturation(tables)
     if not sat.empty:
         all_share = (sat["all_collected"] * sat["trials"]).sum() / sat["trials"].sum()
@@ -512,7 +540,7 @@ def render_report(run_dir, manifests, tables, figures, learning, agree, skipped)
             "saturates and hardly separates algorithms; every comparison also shows "
             "`time_to_half_s`, the time until half of the objects were delivered (lower is "
             "better; a trial that never got there is counted at its duration).\n\n"
-            + md_table(sat)
+            + md_table(sat.rename(columns=_SAT_TITLES))
             + "\n"
         )
     if skipped:

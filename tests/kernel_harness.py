@@ -1,7 +1,7 @@
 """Test kernels that call the in-kernel controller functions on a prepared world."""
 
-from opiga_ti.kernels.backend import ti
 from opiga_ti.kernels import physics, steering
+from opiga_ti.kernels.backend import ti
 
 
 @ti.kernel
@@ -62,4 +62,4 @@ def scaam_mark_and_evaporate(w: ti.template(), n: ti.i32, mark: ti.i32, evaporat
             steering._func_scaam_evaporate(w, 0, cx, cy)
     if mark == 1:
         for i in range(n):
-            steering._func_scaam_mark(w, 0, i)
+            steering._func_scaam_mark(w, 0, i, 0)

@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+from opiga_ti.kernels import codes
 
 from opiga_ti import SimConfig, simulate
 from opiga_ti.controllers.opiga import (
@@ -12,7 +13,6 @@ from opiga_ti.controllers.opiga import (
     mutate,
     pick_mates,
 )
-from opiga_ti.kernels import codes
 from opiga_ti.rng import uniform
 from opiga_ti.simulator import prepare
 

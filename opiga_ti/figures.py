@@ -1,0 +1,615 @@
+"""Figures 1-13, Tables 2-4 and ``report.md`` of a sweep run (paper sections 3.3-5).
+
+``python -m opiga_ti.figures RUN_DIR`` reads only files in ``RUN_DIR`` (the layout of
+``opiga_ti.sweep``: ``RUN_DIR/<experiment>/{trials.parquet, generations.parquet, manifest.json,
+layouts/<env>-<env_seed>.json}``) and writes ``RUN_DIR/figures/*.png``,
+``RUN_DIR/figures/tables/*.{csv,md}`` and ``RUN_DIR/report.md``. An experiment whose trials are
+missing or whose manifest is not ``complete`` is skipped with one line naming the figures lost.
+
+Every comparison shows ``collected`` (the paper's metric, which saturates here) and
+``time_to_half_s`` (lower is better). Figures use a matplotlib ``Figure`` on an Agg canvas, never
+pyplot. Generation records hold the genes and PMF in effect during a generation and are plotted
+at the generation's end time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import io
+import json
+import sys
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
+
+from .cli import fail, run_cli
+from .errors import ConfigError
+from .layouts import ENVIRONMENTS, Layout, draw_layout, save_layouts_png
+from .report import (
+    ALGO_TITLES,
+    ALGORITHMS,
+    ENV_TITLES,
+    EXPERIMENTS,
+    METRIC_TITLES,
+    METRICS,
+    agreement,
+    learning_markdown,
+    learning_time_table,
+    metric_values,
+    render_report,
+)
+
+DPI = 110
+COLOURS = dict(
+    zip(ALGORITHMS, ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"), strict=True)
+)
+GENES = ("speed", "reward", "penalty", "threshold")
+STRATEGIES = (("pmf_forward", "forward"), ("pmf_circular", "circular"), ("pmf_correlated", "CRW"))
+TRIAL_KEYS = ["phase", "env", "env_seed", "algorithm", "population", "learning_time_s", "trial"]
+FIG_NUM = {"rn": (3, 6), "pl": (4, 7), "urban": (5, 8)}
+PRODUCTS = {
+    "learning-time": ["fig_t2-4_learning_time.png", "tables/learning_time_*.csv"],
+    "comparison": [f"fig0{FIG_NUM[e][0]}_{e}.png" for e in ENVIRONMENTS],
+    "generalization": [f"fig0{FIG_NUM[e][1]}_generalization_{e}.png" for e in ENVIRONMENTS],
+    "behaviour": ["fig02_genes.png", "fig09_behaviour.png", "fig10_encounters_paths.png"],
+    "encounters": ["fig11_encounters_good.png", "fig12_collections_good.png", "fig13_good_bad.png"],
+}
+
+
+class _Skip(Exception):
+    """A figure that cannot be drawn from this run; the message says why."""
+
+
+@dataclass
+class RunData:
+    """What a run directory holds: complete experiments' tables, manifests and what is missing."""
+
+    root: Path
+    trials: dict[str, pd.DataFrame] = field(default_factory=dict)
+    generations: dict[str, pd.DataFrame] = field(default_factory=dict)
+    manifests: dict[str, dict] = field(default_factory=dict)
+    missing: dict[str, str] = field(default_factory=dict)
+
+    def layout(self, env: str, env_seed: int) -> Layout | None:
+        """The saved layout ``env-env_seed`` from any experiment, or None."""
+        for path in sorted(self.root.glob(f"*/layouts/{env}-{int(env_seed)}.json")):
+            return Layout.load(path)
+        return None
+
+
+def load_run(run_dir) -> RunData:
+    """Read every experiment of ``run_dir``; raise ConfigError if it holds none at all."""
+    root = Path(run_dir)
+    if not root.is_dir():
+        raise ConfigError(f"run directory {root} does not exist")
+    if not any((root / name).is_dir() for name in EXPERIMENTS):
+        raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
+    data = RunData(root)
+    for name in EXPERIMENTS:
+        folder = root / name
+        try:
+            manifest = json.loads((folder / "manifest.json").read_text())
+        except (OSError, ValueError):
+            manifest = None
+        if isinstance(manifest, dict):
+            data.manifests[name] = manifest
+        if not folder.is_dir():
+            data.missing[name] = "no folder"
+        elif manifest is None:
+            data.missing[name] = "no readable manifest.json"
+        elif manifest.get("status") != "complete":
+            data.missing[name] = f"manifest status {manifest.get('status')!r}, not complete"
+        elif not (folder / "trials.parquet").is_file():
+            data.missing[name] = "no trials.parquet"
+        else:
+            data.trials[name] = pd.read_parquet(folder / "trials.parquet")
+            if (folder / "generations.parquet").is_file():
+                data.generations[name] = pd.read_parquet(folder / "generations.parquet")
+    return data
+
+
+# ----------------------------------------------------------------------------- drawing helpers
+
+
+def _save(fig: Figure, path: Path) -> None:
+    """Write ``fig`` as a 256-colour PNG (a third of the size of matplotlib's RGBA output)."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=DPI, format="png")
+    Image.open(buf).convert("RGB").quantize(256).save(path, optimize=True)
+
+
+def _figure(w: float, h: float) -> Figure:
+    fig = Figure(figsize=(w, h), layout="constrained")
+    FigureCanvasAgg(fig)
+    return fig
+
+
+def _bars(ax, d, group_col, groups, hue_col, hues, metric, colour, label, seed=0):
+    """Grouped bars: mean ± SD of ``metric`` per (group, hue), with every trial as a dot."""
+    rng = np.random.default_rng(seed)  # jitter only
+    width = 0.8 / len(hues)
+    for j, h in enumerate(hues):
+        for i, g in enumerate(groups):
+            v = metric_values(d[(d[group_col] == g) & (d[hue_col] == h)], metric)
+            if v.size == 0:
+                continue
+            x = i + (j - (len(hues) - 1) / 2) * width
+            sd = v.std(ddof=1) if v.size > 1 else 0.0
+            ax.bar(x, v.mean(), width * 0.9, yerr=sd, capsize=2, color=colour(h), alpha=0.75,
+                   label=label(h) if i == 0 else None, error_kw={"lw": 0.8})  # fmt: skip
+            xs = x + rng.uniform(-0.3, 0.3, v.size) * width
+            ax.scatter(xs, v, s=4, c="black", alpha=0.35, lw=0, zorder=3)
+    ax.set_xticks(range(len(groups)))
+    ax.set_ylabel(f"{METRIC_TITLES[metric]}, mean ± SD")
+    ax.grid(axis="y", alpha=0.3)
+
+
+def _objects_line(ax, d, by=None, colour=None):
+    """Dashed line(s) at the number of objects, the ceiling of ``collected``."""
+    counts = d.groupby(by)["objects"].max() if by else pd.Series({None: d["objects"].max()})
+    if counts.nunique() == 1:
+        counts = counts.iloc[:1].rename({counts.index[0]: None})
+    for key, n in counts.items():
+        suffix = "" if key is None else f", {by} {key}"
+        c = "0.3" if key is None else colour(key)
+        ax.axhline(n, ls="--", lw=0.8, c=c, label=f"all objects ({n}{suffix})")
+
+
+def _pick_trials(trials: pd.DataFrame) -> pd.DataFrame:
+    """Trials sorted by collected then time_to_half (both as 'worse first'), then trial index."""
+    d = trials.assign(_t=metric_values(trials, "time_to_half_s"))
+    return d.sort_values(["collected", "_t", "trial"], ascending=[True, False, True])
+
+
+def _trace(data: RunData, exp: str, row) -> pd.DataFrame:
+    g = data.generations.get(exp)
+    if g is None or g.empty:
+        raise _Skip(f"{exp} has no generations.parquet")
+    sel = np.logical_and.reduce([g[k] == row[k] for k in TRIAL_KEYS])
+    tr = g[sel].sort_values(["generation", "robot"])
+    if tr.empty:
+        raise _Skip(f"{exp}: no generation records for trial {row['trial']}")
+    return tr
+
+
+def _median_trial(data: RunData, population: int):
+    t = data.trials["behaviour"]
+    t = t[(t["population"] == population) & (t["algorithm"] == "opiga")]
+    if t.empty:
+        raise _Skip(f"behaviour has no OPI-GA trials at population {population}")
+    order = _pick_trials(t)
+    row = order.iloc[(len(order) - 1) // 2]
+    note = (
+        f"{ENV_TITLES[row['env']]} env seed {row['env_seed']}, population {population}, trial "
+        f"{row['trial']} (collected {row['collected']} of {row['objects']}, time to half "
+        f"{row['time_to_half_s']:.1f} s): the median by collected (then time to half) of "
+        f"{len(order)} trials"
+    )
+    tr = _trace(data, "behaviour", row)
+    times = np.sort(tr["time_s"].unique())
+    stub = len(times) > 1 and times[-1] - times[-2] < 0.25 * float(row["learning_time_s"])
+    if stub and not tr.loc[tr["time_s"] == times[-1], "complete"].any():
+        tr = tr[tr["time_s"] < times[-1]]  # a last generation of a few steps only adds a jump
+        note += f"; the last {times[-1] - times[-2]:.2f}-s generation stub is not drawn"
+    return row, tr, note
+
+
+def _per_generation(tr: pd.DataFrame, col: str) -> pd.Series:
+    return tr.groupby("time_s")[col].sum()
+
+
+def _stairs(ax, s: pd.Series, **kw):
+    """A per-generation sum drawn over its generation, from the previous end (or 0) to its end."""
+    ax.stairs(s.to_numpy(dtype=float), np.r_[0.0, s.index.to_numpy(dtype=float)], **kw)
+
+
+def _encounter_panel(ax, tr: pd.DataFrame, title: str):
+    _stairs(ax, _per_generation(tr, "encounters_fitter"), fill=True, color="C3", alpha=0.7,
+            label="with a fitter robot")  # fmt: skip
+    _stairs(ax, _per_generation(tr, "encounters"), color="0.25", lw=1.5, label="all encounters")
+    ax.set(title=title, xlabel="time (s)", ylabel="encounters per generation (sum over robots)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=7)
+
+
+def _n_text(sizes: pd.Series) -> str:
+    lo, hi = int(sizes.min()), int(sizes.max())
+    return f"{lo}" if lo == hi else f"{lo}-{hi}"
+
+
+def _gene_max(data: RunData) -> dict[str, float]:
+    m = data.manifests.get("behaviour", {})
+    cfg = m.get("resolved_config", {}).get("sim", {}).get("opiga", {})
+    default = {"speed": 10.0, "reward": 30.0, "penalty": 5.0, "threshold": 5.0}
+    return {g: float(cfg.get(f"{g}_max", default[g])) for g in GENES}
+
+
+# ----------------------------------------------------------------------------- figures
+
+
+def fig_learning(data: RunData):
+    """Tables 2-4 as a figure: mean ± SD per learning time, and time to half."""
+    t = data.trials["learning-time"]
+    fig = _figure(12, 6.5)
+    axes = fig.subplots(2, 3, squeeze=False)
+    for k, env in enumerate(ENVIRONMENTS):
+        d = t[t["env"] == env]
+        table = learning_time_table(t, env)
+        for r, metric in enumerate(METRICS):
+            ax = axes[r, k]
+            if table.empty:
+                ax.set_axis_off()
+                continue
+            stat = d.groupby("learning_time_s").apply(lambda g, m=metric: metric_values(g, m))
+            lt = stat.index.to_numpy(dtype=float)
+            mean = np.array([v.mean() for v in stat])
+            sd = np.array([v.std(ddof=1) if v.size > 1 else 0.0 for v in stat])
+            ax.errorbar(lt, mean, sd, marker="o", capsize=3, label="mean ± SD")
+            best = lt[np.argmax(mean)] if r == 0 else lt[np.argmin(mean)]
+            ax.plot(best, mean[lt == best][0], "*", ms=14, c="gold", mec="k", label="best mean")
+            if metric == "collected":
+                _objects_line(ax, d)
+            ax.set_title(f"{ENV_TITLES[env]}: {METRIC_TITLES[metric]}")
+            ax.set_xlabel("learning time (s)")
+            ax.set_ylabel(METRIC_TITLES[metric])
+            ax.grid(alpha=0.3)
+            ax.legend(fontsize=7)
+    n = t.groupby(["env", "learning_time_s"]).size()
+    fig.suptitle(f"Tables 2-4: OPI-GA learning time ({_n_text(n)} trials per point)")
+    caption = (
+        "Tables 2-4: OPI-GA objects collected (top) and time until half of the objects were "
+        "delivered (bottom) per learning time, mean ± SD; the star marks the best mean."
+    )
+    return fig, caption
+
+
+def fig_comparison(data: RunData, env: str):
+    """Figs. 3-5: collections per algorithm and population, and time to half."""
+    t = data.trials["comparison"]
+    d = t[t["env"] == env]
+    if d.empty:
+        raise _Skip(f"comparison has no {env} trials")
+    pops = sorted(d["population"].unique())
+    algs = [a for a in ALGORITHMS if a in set(d["algorithm"])]
+    fig = _figure(12, 4.6)
+    axes = fig.subplots(1, 2)
+    for ax, metric in zip(axes, METRICS, strict=True):
+        _bars(ax, d, "population", pops, "algorithm", algs, metric, COLOURS.get, ALGO_TITLES.get)
+        ax.set_xticklabels([f"{p} robots" for p in pops])
+        ax.set_xlabel("population")
+        ax.set_title(f"({'ab'[list(METRICS).index(metric)]}) {METRIC_TITLES[metric]}")
+    _objects_line(axes[0], d)
+    axes[0].legend(fontsize=7, ncol=3, loc="lower right")
+    n = d.groupby(["algorithm", "population"]).size()
+    fig.suptitle(
+        f"Fig. {FIG_NUM[env][0]}: {ENV_TITLES[env]} collection statistics "
+        f"({_n_text(n)} trials per bar, {d['duration_s'].max():g} s trials)"
+    )
+    caption = (
+        f"{ENV_TITLES[env]}: (a) objects collected and (b) time until half of the objects were "
+        "delivered, per algorithm and population; bars mean ± SD, dots single trials."
+    )
+    return fig, caption
+
+
+def fig_generalization(data: RunData, env: str):
+    """Figs. 6-8: per algorithm, seed 11 vs seed 15 side by side."""
+    t = data.trials["generalization"]
+    d = t[t["env"] == env]
+    if d.empty:
+        raise _Skip(f"generalization has no {env} trials")
+    algs = [a for a in ALGORITHMS if a in set(d["algorithm"])]
+    seeds = sorted(d["env_seed"].unique())
+    shade = dict(zip(seeds, ("#7f9fbf", "#e0803c", "#6aa36a"), strict=False))
+    fig = _figure(12, 4.6)
+    axes = fig.subplots(1, 2)
+    for ax, metric in zip(axes, METRICS, strict=True):
+        _bars(ax, d, "algorithm", algs, "env_seed", seeds, metric, shade.get,
+              lambda s: f"seed {s}")  # fmt: skip
+        ax.set_xticklabels([ALGO_TITLES[a] for a in algs])
+        ax.set_xlabel("algorithm")
+        ax.set_title(f"({'ab'[list(METRICS).index(metric)]}) {METRIC_TITLES[metric]}")
+    _objects_line(axes[0], d, "env_seed", shade.get)
+    axes[0].legend(fontsize=7, ncol=2, loc="lower right")
+    pop = ", ".join(str(p) for p in sorted(d["population"].unique()))
+    fig.suptitle(
+        f"Fig. {FIG_NUM[env][1]}: {ENV_TITLES[env]} generalization, population {pop}: "
+        f"seed {seeds[0]} vs {seeds[-1]}"
+    )
+    caption = (
+        f"{ENV_TITLES[env]} generalization: each algorithm on the seed-{seeds[0]} layout, then "
+        f"carrying its state to seed {seeds[-1]}; bars mean ± SD, dots single trials."
+    )
+    counts = d.groupby("env_seed")["objects"].max()
+    if counts.nunique() > 1:
+        caption += (
+            f" The seeds' layouts hold {' and '.join(map(str, counts))} objects, so neither "
+            "metric compares directly across seeds."
+        )
+    return fig, caption
+
+
+def fig_genes(data: RunData):
+    """Fig. 2: per-robot gene trajectories of the median population-15 behaviour trial."""
+    _row, tr, note = _median_trial(data, 15)
+    fig = _figure(11, 6.5)
+    axes = fig.subplots(2, 2, sharex=True).ravel()
+    robots = sorted(tr["robot"].unique())
+    cmap = [f"C{i % 10}" if len(robots) <= 10 else None for i in range(len(robots))]
+    for ax, gene, top in zip(axes, GENES, _gene_max(data).values(), strict=True):
+        for i, (r, g) in enumerate(tr.groupby("robot")):
+            c = cmap[i] or _tab20(i)
+            ax.plot(g["time_s"], g[f"gene_{gene}"], marker=".", lw=1, c=c, label=f"robot {r}")
+        ax.set_ylim(-0.03 * top, 1.03 * top)
+        ax.set_title(f"{gene} gene (range 0-{top:g})")
+        ax.set_ylabel(f"{gene} gene value")
+        ax.set_xlabel("time (s)" if ax in axes[2:] else "")
+        ax.grid(alpha=0.3)
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="outside lower center", ncol=min(8, len(robots)), fontsize=7)
+    fig.suptitle("Fig. 2: genes per robot over time (value in effect during each generation)")
+    return fig, f"Fig. 2: gene trajectories per robot; {note}."
+
+
+def _tab20(i: int):
+    from matplotlib import colormaps
+
+    return colormaps["tab20"](i % 20)
+
+
+def fig_behaviour(data: RunData):
+    """Fig. 9: (a) strategy PMF per robot over time, (b) gene means ± SD over robots."""
+    _row, tr, note = _median_trial(data, 10)
+    fig = _figure(12, 4.8)
+    ax_a, ax_b = fig.subplots(1, 2)
+    for k, (col, name) in enumerate(STRATEGIES):
+        for _, g in tr.groupby("robot"):
+            ax_a.plot(g["time_s"], g[col], c=f"C{k}", lw=0.6, alpha=0.3)
+        mean = tr.groupby("time_s")[col].mean()
+        ax_a.plot(mean.index, mean.values, c=f"C{k}", lw=2.5, marker="o", label=f"{name} (mean)")
+    ax_a.plot([], [], c="0.4", lw=0.6, label="single robots")
+    ax_a.set(title="(a) strategy probabilities", xlabel="time (s)", ylabel="probability")
+    ax_a.set_ylim(-0.02, 1.02)
+    for k, (gene, top) in enumerate(_gene_max(data).items()):
+        v = tr.assign(v=tr[f"gene_{gene}"] / top).groupby("time_s")["v"]
+        m, s = v.mean(), v.std(ddof=1).fillna(0.0)
+        ax_b.plot(m.index, m.values, marker="o", c=f"C{k + 3}", label=f"{gene} / {top:g}")
+        ax_b.fill_between(m.index, m - s, m + s, color=f"C{k + 3}", alpha=0.2, lw=0)
+    ax_b.set(title="(b) parameter progression: mean ± SD over robots", xlabel="time (s)")
+    ax_b.set_ylabel("gene value / gene maximum")
+    for ax in (ax_a, ax_b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Fig. 9: behaviour and parameter changes (population 10)")
+    return fig, f"Fig. 9: strategy PMF and gene progression; {note}."
+
+
+def fig_paths(data: RunData):
+    """Fig. 10: (a) fitter encounters per generation, (b) generation-end positions per robot."""
+    row, tr, note = _median_trial(data, 10)
+    fig = _figure(12, 5.2)
+    ax_a, ax_b = fig.subplots(1, 2, width_ratios=[1, 1.1])
+    _encounter_panel(ax_a, tr, "(a) encounters per generation")
+    layout = data.layout(row["env"], row["env_seed"])
+    if layout is not None:
+        draw_layout(layout, ax_b)
+    else:
+        side = float(row["arena_side_m"])
+        ax_b.set(xlim=(0, side), ylim=(0, side), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    for i, (r, g) in enumerate(tr.groupby("robot")):
+        ax_b.plot(g["x"], g["y"], "-o", ms=2.5, lw=0.8, c=f"C{i % 10}", label=f"robot {r}")
+    ax_b.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1))
+    ax_b.set_title("(b) position at each generation end, per robot")
+    fig.suptitle(f"Fig. 10: navigational and social information ({ENV_TITLES[row['env']]})")
+    return fig, f"Fig. 10: (a) encounters per generation, (b) robot paths; {note}."
+
+
+def _good_bad(data: RunData):
+    t = data.trials["encounters"]
+    if t.empty:
+        raise _Skip("encounters has no trials")
+    order = _pick_trials(t)
+    picks = []
+    for label, row in (("good", order.iloc[-1]), ("bad", order.iloc[0])):
+        desc = (
+            f"{label} trial {row['trial']} (collected {row['collected']} of {row['objects']}, "
+            f"time to half {row['time_to_half_s']:.1f} s)"
+        )
+        picks.append((row, _trace(data, "encounters", row), desc))
+    return picks, len(order)
+
+
+def _collected_curve(ax, row, tr, colour, label):
+    total = _per_generation(tr, "collected")
+    ax.plot(np.r_[0, total.index], np.r_[0, total.values], "o-", c=colour, label=label)
+    cps = sorted(int(c[13:-1]) for c in row.index if c.startswith("collected_by_"))
+    cps = [c for c in cps if pd.notna(row[f"collected_by_{c}s"])]
+    ax.plot(cps, [row[f"collected_by_{c}s"] for c in cps], "s", c=colour, mfc="none", ms=7)
+
+
+def fig_encounter_stats(data: RunData):
+    """Fig. 11: encounters and fitter encounters per generation of the good trial."""
+    ((row, tr, desc), _), n = _good_bad(data)
+    fig = _figure(12, 4.6)
+    ax_a, ax_b = fig.subplots(1, 2)
+    _encounter_panel(ax_a, tr, "(a) encounters per generation")
+    grid = tr.pivot(index="robot", columns="time_s", values="encounters_fitter")
+    edges = np.r_[0, grid.columns.to_numpy(dtype=float)]
+    mesh = ax_b.pcolormesh(edges, np.arange(len(grid) + 1) - 0.5, grid.to_numpy(), cmap="viridis")
+    fig.colorbar(mesh, ax=ax_b, label="fitter encounters in the generation")
+    ax_b.set(title="(b) fitter encounters per robot", xlabel="time (s)", ylabel="robot")
+    fig.suptitle(f"Fig. 11: encounter statistics, RN {row['arena_side_m']:g} m arena - good trial")
+    return fig, f"Fig. 11: encounters of the {desc}, best by collected (then time to half) of {n}."
+
+
+def fig_collections(data: RunData):
+    """Fig. 12: cumulative deliveries over time (sum over robots) of the good trial."""
+    ((row, tr, desc), _), n = _good_bad(data)
+    fig = _figure(12, 4.6)
+    ax_a, ax_b = fig.subplots(1, 2)
+    _collected_curve(ax_a, row, tr, "C0", "sum over robots at generation ends")
+    ax_a.plot([], [], "s", c="C0", mfc="none", label="trial checkpoints (collected_by_*)")
+    if pd.notna(row["time_to_half_s"]):
+        ax_a.plot(row["time_to_half_s"], row["objects"] / 2, "*", ms=12, c="gold", mec="k",
+                  label="half of the objects")  # fmt: skip
+    ax_a.axhline(row["objects"], ls="--", c="0.3", lw=0.8, label=f"all {row['objects']}")
+    ax_a.set(title="(a) whole swarm", xlabel="time (s)", ylabel="objects delivered (cumulative)")
+    ax_a.legend(fontsize=7, loc="lower right")
+    for i, (r, g) in enumerate(tr.groupby("robot")):
+        ax_b.plot(np.r_[0, g["time_s"]], np.r_[0, g["collected"]], lw=1, c=_tab20(i), label=r)
+    ax_b.set(title="(b) per robot", xlabel="time (s)", ylabel="objects delivered (cumulative)")
+    ax_b.legend(fontsize=6, ncol=2, title="robot", title_fontsize=7, loc="upper left")
+    for ax in (ax_a, ax_b):
+        ax.grid(alpha=0.3)
+    fig.suptitle(f"Fig. 12: collection statistics, RN {row['arena_side_m']:g} m arena - good trial")
+    return fig, f"Fig. 12: deliveries over time of the {desc}, best of {n}."
+
+
+def fig_good_bad(data: RunData):
+    """Fig. 13: fitter encounters per generation and deliveries, good vs bad trial."""
+    picks, n = _good_bad(data)
+    fig = _figure(12, 4.6)
+    ax_a, ax_b = fig.subplots(1, 2)
+    for (row, tr, desc), c in zip(picks, ("C2", "C3"), strict=True):
+        fit = _per_generation(tr, "encounters_fitter")
+        _stairs(ax_a, fit, color=c, lw=2, label=desc.split(" (")[0])
+        _collected_curve(ax_b, row, tr, c, desc)
+    ax_a.set(title="(a) encounters with fitter robots", xlabel="time (s)")
+    ax_a.set_ylabel("fitter encounters per generation (sum over robots)")
+    ax_b.set(title="(b) deliveries", xlabel="time (s)", ylabel="objects delivered (cumulative)")
+    for ax in (ax_a, ax_b):
+        ax.grid(alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.suptitle("Fig. 13: trials with high and low performance compared")
+    g = data.generations["encounters"]
+    per = g.groupby(TRIAL_KEYS)["encounters_fitter"].sum().rename("fit").reset_index()
+    per = per.merge(data.trials["encounters"], on=TRIAL_KEYS)
+    rho = ""
+    if len(per) > 2 and per["fit"].nunique() > 1:
+        from scipy.stats import spearmanr
+
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            r_c = spearmanr(per["fit"], per["collected"]).statistic
+            r_t = spearmanr(per["fit"], metric_values(per, "time_to_half_s")).statistic
+        rho = f" Over all {len(per)} trials, Spearman rho of total fitter encounters with "
+        rho += f"collected = {r_c:.2f}, with time to half = {r_t:.2f} (nan: constant)."
+    return fig, f"Fig. 13: {picks[0][2]} vs {picks[1][2]}, of {n}.{rho}"
+
+
+def _fig_layouts(data: RunData, path: Path) -> str:
+    layouts = []
+    for env in ENVIRONMENTS:
+        files = sorted(data.root.glob(f"*/layouts/{env}-*.json"))
+        prefer = [f for f in files if f.stem == f"{env}-11"] or files
+        if prefer:
+            layouts.append(Layout.load(prefer[0]))
+    if not layouts:
+        raise _Skip("no layouts/*.json in any experiment")
+    save_layouts_png(layouts, path)
+    seeds = ", ".join(f"{ENV_TITLES[lay.env]} seed {lay.env_seed}" for lay in layouts)
+    return f"Fig. 1: the layouts used ({seeds})."
+
+
+FIGURES = [
+    ("fig_t2-4_learning_time.png", "learning-time", fig_learning),
+    ("fig02_genes.png", "behaviour", fig_genes),
+    *[
+        (PRODUCTS["comparison"][i], "comparison", fig_comparison, e)
+        for i, e in enumerate(ENVIRONMENTS)
+    ],
+    *[
+        (PRODUCTS["generalization"][i], "generalization", fig_generalization, e)
+        for i, e in enumerate(ENVIRONMENTS)
+    ],  # fmt: skip
+    ("fig09_behaviour.png", "behaviour", fig_behaviour),
+    ("fig10_encounters_paths.png", "behaviour", fig_paths),
+    ("fig11_encounters_good.png", "encounters", fig_encounter_stats),
+    ("fig12_collections_good.png", "encounters", fig_collections),
+    ("fig13_good_bad.png", "encounters", fig_good_bad),
+]
+
+
+def build_all(run_dir) -> dict:
+    """Write every figure, table and ``report.md`` that ``run_dir`` allows.
+
+    Returns:
+        ``{"written": [paths], "skipped": {experiment or figure: reason}, "report": path}``.
+
+    Raises:
+        ConfigError: ``run_dir`` does not exist or holds no experiment folder.
+    """
+    data = load_run(run_dir)
+    out = data.root / "figures"
+    (out / "tables").mkdir(parents=True, exist_ok=True)
+    written, captions, skipped = [], [], {}
+    for name, reason in data.missing.items():
+        lost = ", ".join(PRODUCTS[name])
+        skipped[name] = f"{reason}; skipped {lost}"
+        print(f"skipped experiment {name} ({reason}): {lost}", file=sys.stderr)
+    try:
+        captions.append(
+            ("figures/fig01_layouts.png", _fig_layouts(data, out / "fig01_layouts.png"))
+        )
+        written.append(out / "fig01_layouts.png")
+    except _Skip as e:
+        skipped["fig01_layouts.png"] = str(e)
+    learning = {}
+    if "learning-time" in data.trials:
+        for env in ENVIRONMENTS:
+            table = learning_time_table(data.trials["learning-time"], env)
+            if table.empty:
+                continue
+            learning[env] = table
+            csv = out / "tables" / f"learning_time_{env}.csv"
+            table.to_csv(csv, index=False)
+            csv.with_suffix(".md").write_text(learning_markdown(table, env) + "\n")
+            written += [csv, csv.with_suffix(".md")]
+    for name, exp, fn, *args in FIGURES:
+        if exp not in data.trials:
+            continue
+        try:
+            fig, caption = fn(data, *args)
+        except _Skip as e:
+            skipped[name] = str(e)
+            print(f"skipped {name}: {e}", file=sys.stderr)
+            continue
+        _save(fig, out / name)
+        written.append(out / name)
+        captions.append((f"figures/{name}", caption))
+    agree = agreement(data.trials)
+    agree.to_csv(out / "tables" / "agreement.csv", index=False)
+    written.append(out / "tables" / "agreement.csv")
+    report = data.root / "report.md"
+    text = render_report(data.root, data.manifests, data.trials, captions, learning, agree, skipped)
+    report.write_text(text)
+    return {"written": [str(p) for p in written], "skipped": skipped, "report": str(report)}
+
+
+def main(argv=None) -> int:
+    """``python -m opiga_ti.figures RUN_DIR``: build figures and report, print a summary."""
+    p = argparse.ArgumentParser(
+        prog="python -m opiga_ti.figures", description=__doc__.split("\n")[0]
+    )
+    p.add_argument("run_dir", help="a folder written by python -m opiga_ti.sweep")
+
+    def error(message):
+        fail(message)
+
+    p.error = error
+    args = p.parse_args(argv)
+    result = build_all(args.run_dir)
+    n_png = sum(w.endswith(".png") for w in result["written"])
+    print(f"wrote {n_png} figures and {result['report']} ({len(result['skipped'])} skipped)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(run_cli(main))
