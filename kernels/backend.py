@@ -38,10 +38,15 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     if threads is not None:
         kwargs["cpu_max_num_threads"] = int(threads)
     target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
-    ti.init(arch=target, enable_fallback=False, log_level=ti.ERROR, **kwargs)
+    try:
+        ti.init(arch=target, enable_fallback=False, log_level=ti.ERROR, **kwargs)
+    except RuntimeError as exc:
+        raise ArchUnavailable(
+            f"arch {arch!r} is not available on this machine ({exc}); use --arch cpu"
+        ) from None
     actual = ti.lang.impl.current_cfg().arch
     if actual != target:
-        raise ArchUnavailable(f"--arch {arch} is not available on this machine")
+        raise ArchUnavailable(f"arch {arch!r} is not available on this machine; use --arch cpu")
     _state.update(arch=arch, threads=threads)
 
 

@@ -48,7 +48,6 @@ from .codes import (
     HOMING,
     IP_AVOID_HOLD,
     IP_ENCOUNTERS_ON,
-    IP_SCAAM_EVERY,
     S_AVOID,
     S_BLOCKED,
     SEARCHING,

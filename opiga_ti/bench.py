@@ -70,6 +70,7 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per case")
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--quick", action="store_true", help="50 trials, 10 s, 1 repeat (smoke test)")
+    p.error = fail
     args = p.parse_args(argv)
     if args.quick:
         args.trials, args.duration, args.repeat = 50, 10.0, 1
