@@ -2,6 +2,14 @@
 
 from . import codes
 from .backend import ARCHES, ArchUnavailable, current_arch, init
-from .world import World
+from .world import SpatialCapacity, World
 
-__all__ = ["ARCHES", "ArchUnavailable", "World", "codes", "current_arch", "init"]
+__all__ = [
+    "ARCHES",
+    "ArchUnavailable",
+    "SpatialCapacity",
+    "World",
+    "codes",
+    "current_arch",
+    "init",
+]

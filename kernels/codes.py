@@ -79,7 +79,12 @@ FP_ALPHA_COLLISION = 25
 FP_SIDE = 26  # m, arena side
 FP_INV_CELL = 27  # 1 / FP_CELL
 FP_CONTACT_RELEASE = 28  # m, a contact ends when the body gap exceeds this
-N_FP = 29
+FP_NAV_CELL_INV = 29  # 1 / homing-grid cell (m)
+FP_RECT_BIN_INV = 30  # 1 / building-bin side (m), spatial worlds
+FP_CLEAR_CAP = 31  # m, spatial clearance is exact up to this distance
+FP_OBJ_BIN_INV = 32  # 1 / object-bin side (m), spatial worlds
+FP_ROBOT_BIN_INV = 33  # 1 / robot-cell side (m), cell lists
+N_FP = 34
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration
@@ -94,7 +99,11 @@ IP_SCAAM_EVERY = 8  # steps between marks / decisions
 IP_GRID_N = 9  # obstacle grid cells per side in use
 IP_SCAAM_ON_ENTRY = 10  # 1: SCAAM also marks and decides on entering a cell
 IP_SCAAM_PREFER_AHEAD = 11  # 1: SCAAM keeps its heading when the cell ahead ties
-N_IP = 12
+IP_NAV_N = 12  # homing-grid cells per side
+IP_RECT_BINS = 13  # building bins per side
+IP_OBJ_BINS = 14  # object bins per side
+IP_ROBOT_BINS = 15  # robot cells per side
+N_IP = 16
 
 # Benchmark-only switches that compile a phase out (kernels take them as templates).
 ABLATE_RAYS = 1  # no static-obstacle ray tracing

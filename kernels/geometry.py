@@ -1,22 +1,60 @@
-"""Static-obstacle queries on a layout's clearance grid, and ray tests.
+"""Static-obstacle queries and ray tests.
 
-The clearance grid `w.clr[lay, ix, iy]` holds, for every cell of side `h`, the
-exact distance (m) from the cell centre to the nearest wall or building minus
-h * sqrt(2) / 2, so a lookup never overstates the free distance from any point
-of the cell (the distance field is 1-Lipschitz). Negative inside obstacles.
+Two representations, chosen per world at compile time (`w.spatial`):
+- grid (paper-sized arenas): `w.clr[lay, ix, iy]` holds, for every cell of
+  side h, the exact distance (m) from the cell centre to the nearest wall or
+  building minus h * sqrt(2) / 2, so a lookup never overstates the free
+  distance from any point of the cell (the distance field is 1-Lipschitz).
+  Negative inside obstacles. One load per query.
+- spatial (any arena size): walls analytically, buildings as rectangles
+  binned in a coarse index; each bin lists the rectangles within
+  FP_CLEAR_CAP of it, so a query is exact up to that cap. Memory grows with
+  the number of buildings, not with the arena's area.
 """
 
 from .backend import ti
-from .codes import FP_INV_CELL, IP_GRID_N
+from .codes import (
+    FP_CLEAR_CAP,
+    FP_INV_CELL,
+    FP_RECT_BIN_INV,
+    FP_SIDE,
+    IP_GRID_N,
+    IP_RECT_BINS,
+)
 
 SQRT_HALF = 0.70710678
 
 
 @ti.func
 def _func_clearance(w: ti.template(), lay, p):
-    """Conservative free distance (m) from point p (vec2, m) to any static obstacle."""
-    ix, iy = _func_cell(w, p)
-    return w.clr[lay, ix, iy]
+    """Free distance (m) from point p (vec2, m) to the nearest static obstacle: never
+    overstated; negative inside one."""
+    result = 0.0
+    if ti.static(w.spatial):
+        result = _func_clearance_rects(w, lay, p)
+    else:
+        ix, iy = _func_cell(w, p)
+        result = w.clr[lay, ix, iy]
+    return result
+
+
+@ti.func
+def _func_clearance_rects(w: ti.template(), lay, p):
+    side = w.fp[FP_SIDE]
+    d = ti.min(ti.min(p[0], p[1]), ti.min(side - p[0], side - p[1]))
+    n = w.ip[IP_RECT_BINS] - 1
+    inv = w.fp[FP_RECT_BIN_INV]
+    bx = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n)
+    by = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n)
+    for k in range(w.rect_bin_n[lay, bx, by]):
+        r = w.rect[lay, w.rect_bin[lay, bx, by, k]]
+        dx = ti.max(ti.max(r[0] - p[0], p[0] - r[2]), 0.0)
+        dy = ti.max(ti.max(r[1] - p[1], p[1] - r[3]), 0.0)
+        if dx == 0.0 and dy == 0.0:
+            d = -1.0
+        else:
+            d = ti.min(d, ti.sqrt(dx * dx + dy * dy))
+    return ti.min(d, w.fp[FP_CLEAR_CAP])
 
 
 @ti.func

@@ -39,22 +39,27 @@ from .codes import (
     FP_CONTACT_RELEASE,
     FP_DT,
     FP_LED_RANGE,
+    FP_NAV_CELL_INV,
     FP_NEST_R,
     FP_NEST_X,
     FP_NEST_Y,
+    FP_OBJ_BIN_INV,
     FP_PICKUP_DIST,
     FP_RADIUS,
+    FP_ROBOT_BIN_INV,
     FP_SENSOR_RANGE,
     HOMING,
     IP_AVOID_HOLD,
     IP_ENCOUNTERS_ON,
+    IP_NAV_N,
+    IP_OBJ_BINS,
+    IP_ROBOT_BINS,
     S_AVOID,
     S_BLOCKED,
     SEARCHING,
 )
 from .geometry import (
     SQRT_HALF,
-    _func_cell,
     _func_clearance,
     _func_left,
     _func_ray_circle,
@@ -95,7 +100,8 @@ def _func_encounter(w: ti.template(), t, i, j):
     f_j = _func_fitness(w, t, j)
     if f_j > f_i:
         w.enc_fit_g[t, i] += 1
-        if f_j > w.mate_f[t, i]:
+        # Equal fitness: the lower id, so the result does not depend on meeting order.
+        if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and j < w.mate[t, i]):
             w.mate[t, i] = j
             w.mate_f[t, i] = f_j
 
@@ -108,9 +114,12 @@ def _func_sense_near(w: ti.template(), t, i, j, step, q, d2, o_l, o_f, o_r, d_l,
     srange = w.fp[FP_SENSOR_RANGE]
     led = w.fp[FP_LED_RANGE]
     gap = ti.sqrt(d2) - 2.0 * radius
-    rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
-    rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
-    rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
+    # The rays fan out within 45 degrees of the heading: a disc wholly behind the
+    # body's front half cannot be hit.
+    if (q - o_f).dot(d_f) > -2.0 * radius:
+        rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
+        rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
+        rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
     if w.ip[IP_ENCOUNTERS_ON] == 1 and d2 < led * led:
         dp = w.pos_prev[t, j] - w.pos_prev[t, i]
         if step == 0 or dp.dot(dp) >= led * led:
@@ -172,6 +181,68 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
             rd, g = _func_sense_near(w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd)
             gap = ti.min(gap, g)
     _func_sense_end(w, t, i, step, rd, gap, ctrl)
+
+
+@ti.func
+def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
+    """Phase 1 for one robot, neighbours from the trial's robot cell list (2 x 2 cells).
+
+    Same result as `_func_sense`: cells are at least twice the interaction
+    reach wide, and every accumulation is order-independent.
+    """
+    p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, 0)
+    gap = static_gap
+    reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
+    reach2 = reach * reach
+    n_bins = w.ip[IP_ROBOT_BINS]
+    cap = w.robot_bin.shape[3]
+    inv = w.fp[FP_ROBOT_BIN_INV]
+    fx = p[0] * inv
+    fy = p[1] * inv
+    bx = ti.min(ti.max(ti.cast(fx, ti.i32), 0), n_bins - 1)
+    by = ti.min(ti.max(ti.cast(fy, ti.i32), 0), n_bins - 1)
+    # Cells are at least twice the reach: the reach disc meets the robot's cell and
+    # at most its neighbours on the nearer side in x and in y (a 2 x 2 block).
+    x0 = bx - 1 if fx - bx < 0.5 else bx
+    y0 = by - 1 if fy - by < 0.5 else by
+    for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
+        if 0 <= nx < n_bins and 0 <= ny < n_bins:
+            for k in range(ti.min(w.robot_bin_n[t, nx, ny], cap)):
+                j = w.robot_bin[t, nx, ny, k]
+                q = w.pos[t, j]
+                dv = q - p
+                d2 = dv.dot(dv)
+                if d2 < reach2 and j != i:
+                    rd, g = _func_sense_near(
+                        w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd
+                    )
+                    gap = ti.min(gap, g)
+    _func_sense_end(w, t, i, step, rd, gap, ctrl)
+
+
+@ti.func
+def _func_bin_clear(w: ti.template(), t, i):
+    """Empty the cell robot i was last filed in (every robot of a cell writes 0)."""
+    c = w.robot_cell[t, i]
+    if c >= 0:
+        n_bins = w.ip[IP_ROBOT_BINS]
+        w.robot_bin_n[t, c // n_bins, c % n_bins] = 0
+
+
+@ti.func
+def _func_bin_insert(w: ti.template(), t, i):
+    """File robot i in its cell; a full cell raises the trial's overflow flag."""
+    n_bins = w.ip[IP_ROBOT_BINS]
+    inv = w.fp[FP_ROBOT_BIN_INV]
+    p = w.pos[t, i]
+    bx = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n_bins - 1)
+    by = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n_bins - 1)
+    k = ti.atomic_add(w.robot_bin_n[t, bx, by], 1)
+    if k < w.robot_bin.shape[3]:
+        w.robot_bin[t, bx, by, k] = i
+    else:
+        w.bin_overflow[t] = 1
+    w.robot_cell[t, i] = bx * n_bins + by
 
 
 @ti.func
@@ -255,8 +326,17 @@ def _func_line_of_sight(w: ti.template(), lay, p, q):
 
 @ti.func
 def _func_home_direction(w: ti.template(), lay, p):
-    ix, iy = _func_cell(w, p)
-    return w.nav[lay, ix, iy]
+    """Unit vector a homing robot follows: straight at the nest without buildings,
+    else the layout's homing grid (opiga_ti.geometry.home_direction_grid)."""
+    nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
+    d = (nest - p).normalized()
+    if w.has_buildings[lay] == 1:
+        n = w.ip[IP_NAV_N] - 1
+        inv = w.fp[FP_NAV_CELL_INV]
+        ix = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n)
+        iy = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n)
+        d = w.nav[lay, ix, iy]
+    return d
 
 
 @ti.func
@@ -301,6 +381,25 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 
 @ti.func
+def _func_consider_object(
+    w: ti.template(), t, lay, o, p, d_old, state, cam_cos, best_pick, candidate, best_seen, seen
+):
+    """Object o as a pickup candidate (nearest within reach) or a camera sighting
+    (nearest in the field of view); ties go to the lower index, whatever the scan order."""
+    if w.taken_by[t, o] < 0:
+        dv = w.obj[lay, o] - p
+        d2 = dv.dot(dv)
+        if d2 < best_pick or (d2 == best_pick and o < candidate):
+            best_pick = d2
+            candidate = o
+        elif state == SEARCHING and (d2 < best_seen or (d2 == best_seen and o < seen)):
+            if dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
+                best_seen = d2
+                seen = o
+    return best_pick, candidate, best_seen, seen
+
+
+@ti.func
 def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.template()):
     """Phase 2: counters, object scan and claim, steering, avoidance, motion, drop."""
     lay = w.layout_of[t]
@@ -327,18 +426,52 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         best_pick = pick2
         seen = -1
         best_seen = cam2
-        n_scan = w.n_obj[lay] if w.n_left[t] > 0 else 0
-        for o in range(0 if ti.static(ablate & ABLATE_OBJECTS) else n_scan):
-            if w.taken_by[t, o] < 0:
-                dv = w.obj[lay, o] - p
-                d2 = dv.dot(dv)
-                if d2 < best_pick:
-                    best_pick = d2
-                    candidate = o
-                elif state == SEARCHING and d2 < best_seen:
-                    if dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
-                        best_seen = d2
-                        seen = o
+        if ti.static(not ablate & ABLATE_OBJECTS):
+            if w.n_left[t] > 0:
+                if ti.static(w.spatial):
+                    n_bins = w.ip[IP_OBJ_BINS]
+                    inv = w.fp[FP_OBJ_BIN_INV]
+                    fx = p[0] * inv
+                    fy = p[1] * inv
+                    bx = ti.min(ti.max(ti.cast(fx, ti.i32), 0), n_bins - 1)
+                    by = ti.min(ti.max(ti.cast(fy, ti.i32), 0), n_bins - 1)
+                    # Bins are at least twice the camera range: 2 x 2 bins cover it.
+                    x0 = bx - 1 if fx - bx < 0.5 else bx
+                    y0 = by - 1 if fy - by < 0.5 else by
+                    for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
+                        if 0 <= nx < n_bins and 0 <= ny < n_bins:
+                            for k in range(w.obj_bin_n[lay, nx, ny]):
+                                o = w.obj_bin[lay, nx, ny, k]
+                                best_pick, candidate, best_seen, seen = _func_consider_object(
+                                    w,
+                                    t,
+                                    lay,
+                                    o,
+                                    p,
+                                    d_old,
+                                    state,
+                                    cam_cos,
+                                    best_pick,
+                                    candidate,
+                                    best_seen,
+                                    seen,
+                                )
+                else:
+                    for o in range(w.n_obj[lay]):
+                        best_pick, candidate, best_seen, seen = _func_consider_object(
+                            w,
+                            t,
+                            lay,
+                            o,
+                            p,
+                            d_old,
+                            state,
+                            cam_cos,
+                            best_pick,
+                            candidate,
+                            best_seen,
+                            seen,
+                        )
         if candidate >= 0:
             ti.atomic_min(w.claim[t, candidate], i)
         elif seen >= 0:

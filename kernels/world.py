@@ -13,10 +13,35 @@ Two schedules run the same `@ti.func` physics (kernels/physics.py):
   (GPU, or one huge population).
 """
 
+from dataclasses import dataclass
+
 from .backend import ti
 from .codes import CTRL_SCAAM, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
-from .physics import NO_CLAIM, _func_act, _func_resolve, _func_sense, _func_sense_trial
+from .physics import (
+    NO_CLAIM,
+    _func_act,
+    _func_bin_clear,
+    _func_bin_insert,
+    _func_resolve,
+    _func_sense,
+    _func_sense_cells,
+    _func_sense_trial,
+)
 from .steering import _func_scaam_evaporate
+
+
+@dataclass(frozen=True)
+class SpatialCapacity:
+    """Sizes of a spatial world's indexes (bins per side and entries per bin)."""
+
+    rects: int = 1
+    rect_bins: int = 1
+    rect_per_bin: int = 1
+    obj_bins: int = 1
+    obj_per_bin: int = 1
+    robot_bins: int = 1
+    robot_per_bin: int = 1
+    nav: int = 1
 
 
 @ti.data_oriented
@@ -33,17 +58,35 @@ class World:
         scaam_cells: SCAAM cells per side; 1 when SCAAM is not used.
     """
 
-    def __init__(self, trials, robots, objects, layouts, grid, las_cells=1, scaam_cells=1):
-        self.capacity = (trials, robots, objects, layouts, grid, las_cells, scaam_cells)
+    def __init__(
+        self, trials, robots, objects, layouts, grid, las_cells=1, scaam_cells=1, spatial=None
+    ):
+        self.capacity = (trials, robots, objects, layouts, grid, las_cells, scaam_cells, spatial)
         T, N, L, G = trials, robots, layouts, grid  # noqa: N806
+        # spatial: None (grid obstacles, all-pairs neighbours) or a SpatialCapacity.
+        self.spatial = spatial is not None
+        sp = spatial or SpatialCapacity()
         f32, i32 = ti.f32, ti.i32
         vec2 = ti.types.vector(2, f32)
 
         self.fp = ti.field(f32, N_FP)
         self.ip = ti.field(i32, N_IP)
 
-        self.clr = ti.field(f32, (L, G, G))  # m, conservative clearance
-        self.nav = ti.field(vec2, (L, G, G))  # unit vector towards the nest
+        self.clr = ti.field(f32, (L, G, G) if not self.spatial else (1, 1, 1))  # m
+        self.nav = ti.field(vec2, (L, sp.nav, sp.nav) if self.spatial else (L, G, G))
+        self.has_buildings = ti.field(i32, L)
+        # Spatial worlds: buildings binned for clearance, objects binned for the scan,
+        # robots filed in cells for neighbour search.
+        self.rect = ti.field(ti.types.vector(4, f32), (L, sp.rects))  # x0, y0, x1, y1 (m)
+        self.rect_bin_n = ti.field(i32, (L, sp.rect_bins, sp.rect_bins))
+        self.rect_bin = ti.field(i32, (L, sp.rect_bins, sp.rect_bins, sp.rect_per_bin))
+        self.obj_bin_n = ti.field(i32, (L, sp.obj_bins, sp.obj_bins))
+        self.obj_bin = ti.field(i32, (L, sp.obj_bins, sp.obj_bins, sp.obj_per_bin))
+        robot_bins = sp.robot_bins if self.spatial else 1
+        self.robot_bin_n = ti.field(i32, (T, robot_bins, robot_bins))
+        self.robot_bin = ti.field(i32, (T, robot_bins, robot_bins, sp.robot_per_bin))
+        self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
+        self.bin_overflow = ti.field(i32, T)
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
 
@@ -103,19 +146,6 @@ class World:
         self.las_phase = robot(i32)
         self.las_timer = robot(i32)
 
-    def fits(self, trials, robots, objects, layouts, grid, las_cells, scaam_cells) -> bool:
-        """True when a run of these sizes fits this world's capacity."""
-        cap = self.capacity
-        return (
-            trials <= cap[0]
-            and robots <= cap[1]
-            and objects <= cap[2]
-            and layouts <= cap[3]
-            and grid <= cap[4]
-            and las_cells == cap[5]
-            and scaam_cells == cap[6]
-        )
-
     @ti.kernel
     def reset_claims(self, n_trials: ti.i32, n_objects: ti.i32):
         for t, o in ti.ndrange(n_trials, n_objects):
@@ -152,6 +182,21 @@ class World:
             _func_scaam_evaporate(self, t, cx, cy)
 
     @ti.kernel
+    def _bin_robots(self, n_trials: ti.i32, n: ti.i32):
+        for t, i in ti.ndrange(n_trials, n):
+            _func_bin_clear(self, t, i)
+
+    @ti.kernel
+    def _file_robots(self, n_trials: ti.i32, n: ti.i32):
+        for t, i in ti.ndrange(n_trials, n):
+            _func_bin_insert(self, t, i)
+
+    @ti.kernel
+    def _sense_cells(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
+        for t, i in ti.ndrange(n_trials, n):
+            _func_sense_cells(self, t, i, step, ctrl)
+
+    @ti.kernel
     def _sense_all(
         self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template(), ablate: ti.template()
     ):
@@ -171,10 +216,19 @@ class World:
             _func_resolve(self, t, i, step, ctrl)
 
     def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
-        """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot)."""
+        """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot).
+
+        Spatial worlds find neighbours through the robot cell list (refiled every
+        step); others loop over all pairs.
+        """
         for step in range(s0, s1):
             if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
                 self._evaporate(n_trials)
-            self._sense_all(step, n_trials, n, ctrl, ablate)
+            if self.spatial and not ablate:
+                self._bin_robots(n_trials, n)
+                self._file_robots(n_trials, n)
+                self._sense_cells(step, n_trials, n, ctrl)
+            else:
+                self._sense_all(step, n_trials, n, ctrl, ablate)
             self._act_all(step, n_trials, n, ctrl, ablate)
             self._resolve_all(step, n_trials, n, ctrl)

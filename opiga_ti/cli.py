@@ -6,6 +6,7 @@ import sys
 
 from .errors import ConfigError
 from .kernels import ArchUnavailable
+from .simulator import CapacityOverflow
 
 
 class UsageError(Exception):
@@ -20,7 +21,7 @@ def run_cli(main, argv=None) -> int:
     """Call main(argv); ConfigError / UsageError / ArchUnavailable -> 'error: ...', exit 2."""
     try:
         return main(argv)
-    except (ConfigError, UsageError, ArchUnavailable) as exc:
+    except (ConfigError, UsageError, ArchUnavailable, CapacityOverflow) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except KeyboardInterrupt:

@@ -106,6 +106,9 @@ class SimConfig:
     trace_every: int = 0  # steps between trace frames; 0 = no trace
     schedule: str = "auto"
     grid_cell_m: float = 0.01
+    start: str = "nest"  # "nest": packed around the nest (paper); "spread": over the arena
+    spatial: str = "auto"  # "on": binned obstacles and cell-list neighbours; "auto": large runs
+    cell_capacity: int = 24  # robots per neighbour cell (spatial runs); overflow is an error
     layout: LayoutSpec = field(default_factory=LayoutSpec)
     robot: RobotConfig = field(default_factory=RobotConfig)
     crw: CrwConfig = field(default_factory=CrwConfig)
@@ -166,6 +169,12 @@ def validate(c: SimConfig) -> None:
             raise ConfigError(f"{name} must be a positive integer, got {value!r}")
     for name in ("duration_s", "dt_s", "grid_cell_m"):
         _positive(name, getattr(c, name))
+    if c.start not in ("nest", "spread"):
+        raise ConfigError(f"start must be 'nest' or 'spread', got {c.start!r}")
+    if c.spatial not in ("auto", "on", "off"):
+        raise ConfigError(f"spatial must be 'auto', 'on' or 'off', got {c.spatial!r}")
+    if not isinstance(c.cell_capacity, int) or c.cell_capacity < 1:
+        raise ConfigError(f"cell_capacity must be a positive integer, got {c.cell_capacity!r}")
     if not isinstance(c.trace_every, int) or c.trace_every < 0:
         raise ConfigError(f"trace_every must be an integer >= 0, got {c.trace_every!r}")
     r = c.robot

@@ -188,8 +188,8 @@ def _median_trial(data: RunData, population: int):
     row = order.iloc[(len(order) - 1) // 2]
     note = (
         f"{ENV_TITLES[row['env']]} env seed {row['env_seed']}, population {population}, trial "
-        f"{row['trial']} (collected {row['collected']} of {row['objects']}, time to half "
-        f"{row['time_to_half_s']:.1f} s): the median by collected (then time to half) of "
+        f"{row['trial']} (collected {row['collected']} of {row['objects']}, {_half_text(row)}): "
+        "the median by collected (then time to half) of "
         f"{len(order)} trials"
     )
     tr = _trace(data, "behaviour", row)
@@ -217,6 +217,18 @@ def _encounter_panel(ax, tr: pd.DataFrame, title: str):
     ax.set(title=title, xlabel="time (s)", ylabel="encounters per generation (sum over robots)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=7)
+
+
+def _robot_colour(i: int, n: int):
+    """Colour of the i-th of n robots: tab10 up to ten robots, tab20 beyond."""
+    from matplotlib import colormaps
+
+    return f"C{i}" if n <= 10 else colormaps["tab20"](i % 20)
+
+
+def _half_text(row) -> str:
+    t = row["time_to_half_s"]
+    return "never half delivered" if pd.isna(t) else f"time to half {t:.1f} s"
 
 
 def _n_text(sizes: pd.Series) -> str:
@@ -294,7 +306,8 @@ def fig_comparison(data: RunData, env: str):
     )
     caption = (
         f"{ENV_TITLES[env]}: (a) objects collected and (b) time until half of the objects were "
-        "delivered, per algorithm and population; bars mean ± SD, dots single trials."
+        "delivered, per algorithm and population; bars mean ± SD, dots single trials (a trial "
+        "that never delivered half is counted at its duration)."
     )
     return fig, caption
 
@@ -342,10 +355,9 @@ def fig_genes(data: RunData):
     fig = _figure(11, 6.5)
     axes = fig.subplots(2, 2, sharex=True).ravel()
     robots = sorted(tr["robot"].unique())
-    cmap = [f"C{i % 10}" if len(robots) <= 10 else None for i in range(len(robots))]
     for ax, gene, top in zip(axes, GENES, _gene_max(data).values(), strict=True):
         for i, (r, g) in enumerate(tr.groupby("robot")):
-            c = cmap[i] or _tab20(i)
+            c = _robot_colour(i, len(robots))
             ax.plot(g["time_s"], g[f"gene_{gene}"], marker=".", lw=1, c=c, label=f"robot {r}")
         ax.set_ylim(-0.03 * top, 1.03 * top)
         ax.set_title(f"{gene} gene (range 0-{top:g})")
@@ -356,12 +368,6 @@ def fig_genes(data: RunData):
     fig.legend(handles, labels, loc="outside lower center", ncol=min(8, len(robots)), fontsize=7)
     fig.suptitle("Fig. 2: genes per robot over time (value in effect during each generation)")
     return fig, f"Fig. 2: gene trajectories per robot; {note}."
-
-
-def _tab20(i: int):
-    from matplotlib import colormaps
-
-    return colormaps["tab20"](i % 20)
 
 
 def fig_behaviour(data: RunData):
@@ -403,12 +409,15 @@ def fig_paths(data: RunData):
     else:
         side = float(row["arena_side_m"])
         ax_b.set(xlim=(0, side), ylim=(0, side), aspect="equal", xlabel="x (m)", ylabel="y (m)")
+    n = tr["robot"].nunique()
     for i, (r, g) in enumerate(tr.groupby("robot")):
-        ax_b.plot(g["x"], g["y"], "-o", ms=2.5, lw=0.8, c=f"C{i % 10}", label=f"robot {r}")
+        c = _robot_colour(i, n)
+        ax_b.plot(g["x"], g["y"], "-o", ms=2.5, lw=0.8, c=c, label=f"robot {r}")
     ax_b.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1))
     ax_b.set_title("(b) position at each generation end, per robot")
     fig.suptitle(f"Fig. 10: navigational and social information ({ENV_TITLES[row['env']]})")
-    return fig, f"Fig. 10: (a) encounters per generation, (b) robot paths; {note}."
+    caption = f"Fig. 10: (a) encounters per generation, (b) robot paths; {note}. Objects are "
+    return fig, caption + "drawn at their initial positions."
 
 
 def _good_bad(data: RunData):
@@ -420,18 +429,34 @@ def _good_bad(data: RunData):
     for label, row in (("good", order.iloc[-1]), ("bad", order.iloc[0])):
         desc = (
             f"{label} trial {row['trial']} (collected {row['collected']} of {row['objects']}, "
-            f"time to half {row['time_to_half_s']:.1f} s)"
+            f"{_half_text(row)})"
         )
         picks.append((row, _trace(data, "encounters", row), desc))
     return picks, len(order)
 
 
-def _collected_curve(ax, row, tr, colour, label):
+def _collected_curve(ax, row, tr, colour, label) -> float:
+    """Cumulative deliveries at generation ends and the trial's checkpoints; returns the time
+    (s) of the first generation end with every object delivered (the duration if never)."""
     total = _per_generation(tr, "collected")
-    ax.plot(np.r_[0, total.index], np.r_[0, total.values], "o-", c=colour, label=label)
     cps = sorted(int(c[13:-1]) for c in row.index if c.startswith("collected_by_"))
-    cps = [c for c in cps if pd.notna(row[f"collected_by_{c}s"])]
-    ax.plot(cps, [row[f"collected_by_{c}s"] for c in cps], "s", c=colour, mfc="none", ms=7)
+    cps = pd.Series({c: row[f"collected_by_{c}s"] for c in cps}, dtype=float).dropna()
+    both = pd.concat([pd.Series({0.0: 0.0}), total, cps]).groupby(level=0).max()
+    ax.plot(both.index, both.values, "-", c=colour, lw=1.2)
+    ax.plot(total.index, total.values, "o", c=colour, ms=4, label=label)
+    ax.plot(cps.index, cps.values, "s", c=colour, mfc="none", ms=7)
+    full = total.index[total.to_numpy() >= row["objects"]]
+    return float(full[0]) if len(full) else float(row["duration_s"])
+
+
+def _zoom(axes, t_full: float, duration: float) -> str:
+    """Limit the time axes to twice the time all objects were in; returns a title suffix."""
+    right = min(duration, 2 * t_full)
+    if right >= duration:
+        return ""
+    for ax in axes:
+        ax.set_xlim(-0.02 * right, right)
+    return f" (first {right:g} s of {duration:g} s shown)"
 
 
 def fig_encounter_stats(data: RunData):
@@ -454,7 +479,7 @@ def fig_collections(data: RunData):
     ((row, tr, desc), _), n = _good_bad(data)
     fig = _figure(12, 4.6)
     ax_a, ax_b = fig.subplots(1, 2)
-    _collected_curve(ax_a, row, tr, "C0", "sum over robots at generation ends")
+    t_full = _collected_curve(ax_a, row, tr, "C0", "sum over robots at generation ends")
     ax_a.plot([], [], "s", c="C0", mfc="none", label="trial checkpoints (collected_by_*)")
     if pd.notna(row["time_to_half_s"]):
         ax_a.plot(row["time_to_half_s"], row["objects"] / 2, "*", ms=12, c="gold", mec="k",
@@ -462,13 +487,16 @@ def fig_collections(data: RunData):
     ax_a.axhline(row["objects"], ls="--", c="0.3", lw=0.8, label=f"all {row['objects']}")
     ax_a.set(title="(a) whole swarm", xlabel="time (s)", ylabel="objects delivered (cumulative)")
     ax_a.legend(fontsize=7, loc="lower right")
+    n_robots = tr["robot"].nunique()
     for i, (r, g) in enumerate(tr.groupby("robot")):
-        ax_b.plot(np.r_[0, g["time_s"]], np.r_[0, g["collected"]], lw=1, c=_tab20(i), label=r)
+        c = _robot_colour(i, n_robots)
+        ax_b.plot(np.r_[0, g["time_s"]], np.r_[0, g["collected"]], lw=1, c=c, label=r)
     ax_b.set(title="(b) per robot", xlabel="time (s)", ylabel="objects delivered (cumulative)")
     ax_b.legend(fontsize=6, ncol=2, title="robot", title_fontsize=7, loc="upper left")
     for ax in (ax_a, ax_b):
         ax.grid(alpha=0.3)
-    fig.suptitle(f"Fig. 12: collection statistics, RN {row['arena_side_m']:g} m arena - good trial")
+    zoom = _zoom((ax_a, ax_b), t_full, float(row["duration_s"]))
+    fig.suptitle(f"Fig. 12: collections, RN {row['arena_side_m']:g} m arena, good trial{zoom}")
     return fig, f"Fig. 12: deliveries over time of the {desc}, best of {n}."
 
 
@@ -477,13 +505,16 @@ def fig_good_bad(data: RunData):
     picks, n = _good_bad(data)
     fig = _figure(12, 4.6)
     ax_a, ax_b = fig.subplots(1, 2)
+    t_full = []
     for (row, tr, desc), c in zip(picks, ("C2", "C3"), strict=True):
         fit = _per_generation(tr, "encounters_fitter")
         _stairs(ax_a, fit, color=c, lw=2, label=desc.split(" (")[0])
-        _collected_curve(ax_b, row, tr, c, desc)
+        t_full.append(_collected_curve(ax_b, row, tr, c, desc))
     ax_a.set(title="(a) encounters with fitter robots", xlabel="time (s)")
     ax_a.set_ylabel("fitter encounters per generation (sum over robots)")
+    ax_b.plot([], [], "s", c="0.4", mfc="none", label="trial checkpoints (collected_by_*)")
     ax_b.set(title="(b) deliveries", xlabel="time (s)", ylabel="objects delivered (cumulative)")
+    ax_b.set_title("(b) deliveries" + _zoom([ax_b], max(t_full), float(picks[0][0]["duration_s"])))
     for ax in (ax_a, ax_b):
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7)

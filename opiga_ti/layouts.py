@@ -217,6 +217,8 @@ def _place(n, sample, ok, min_dist, taken):
     Returns:
         ``(n, 2)`` points, or None if ``_TRIES_PER_OBJECT`` candidates in a row were rejected.
     """
+    if n > _BULK_FROM:
+        return _place_bulk(n, sample, ok, min_dist, taken)
     pts = np.empty((len(taken) + n, 2))
     pts[: len(taken)] = taken
     m, fails = len(taken), 0
@@ -230,6 +232,35 @@ def _place(n, sample, ok, min_dist, taken):
             if m == len(pts) or fails == _TRIES_PER_OBJECT:
                 break
     return pts[len(taken) :] if m == len(pts) else None
+
+
+def _place_bulk(n, sample, ok, min_dist, taken):
+    """`_place` for large counts: candidates in bulk, overlaps found with a k-d tree.
+
+    Same constraints as `_place`; O(n log n) instead of O(n^2), so scaled-up
+    arenas with 10^5-10^6 objects generate in seconds.
+    """
+    from scipy.spatial import cKDTree
+
+    accepted = np.asarray(taken, dtype=np.float64).reshape(-1, 2)
+    need = n
+    for _ in range(64):
+        cand = sample(max(2 * need, _BATCH))
+        cand = cand[ok(cand)]
+        if min_dist > 0 and len(cand):
+            if len(accepted):
+                near, _ = cKDTree(accepted).query(cand, distance_upper_bound=min_dist)
+                cand = cand[~np.isfinite(near)]
+            pairs = cKDTree(cand).query_pairs(min_dist, output_type="ndarray")
+            drop = np.zeros(len(cand), dtype=bool)
+            drop[pairs.max(axis=1)] = True
+            cand = cand[~drop]
+        cand = cand[:need]
+        accepted = np.concatenate([accepted, cand])
+        need -= len(cand)
+        if need == 0:
+            return accepted[len(taken) :]
+    return None
 
 
 def _urban_buildings(rng, spec: LayoutSpec) -> np.ndarray:
@@ -257,6 +288,7 @@ def _urban_buildings(rng, spec: LayoutSpec) -> np.ndarray:
     return rects
 
 
+_BULK_FROM = 1000  # counts above this use the k-d tree placement
 _DEFAULT_SPEC = LayoutSpec()
 
 

@@ -15,9 +15,9 @@ from . import kernels
 from .config import SimConfig, steps
 from .controllers import REGISTRY
 from .errors import ConfigError
-from .geometry import clearance_grid, home_direction_grid
 from .layouts import Layout, generate_layout
 from .rng import trial_seeds, uniform
+from .scene import CLEAR_CAP_M, Scene, build_scene
 
 codes = kernels.codes
 _S_START_HEADING = 900
@@ -26,67 +26,12 @@ PROGRESS_EVERY = 1024  # steps between progress callbacks
 REPORT_TIMES_S = (10, 30, 60, 150, 300)  # collections are also reported at these times
 
 
+class CapacityOverflow(RuntimeError):
+    """A fixed-capacity buffer filled up; the run's results would be wrong."""
+
+
 def _pow2(n: int, least: int = 1) -> int:
     return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
-
-
-# ---------------------------------------------------------------- layouts and grids
-_GRID_CACHE: dict = {}
-
-
-def layout_grids(layout: Layout, cell_m: float, radius_m: float):
-    """(clearance (G, G), home direction (G, G, 2)) of a layout, cached."""
-    key = (layout.to_json(), cell_m, radius_m)
-    if key not in _GRID_CACHE:
-        if len(_GRID_CACHE) > 64:
-            _GRID_CACHE.clear()
-        clr = clearance_grid(layout, cell_m)
-        _GRID_CACHE[key] = (clr, home_direction_grid(layout, clr, cell_m, radius_m))
-    return _GRID_CACHE[key]
-
-
-def start_positions(
-    layout: Layout, clearance: np.ndarray, n: int, radius: float, cell: float, gap: float
-):
-    """(n, 2) start points in hexagonal rings around the nest centre, `gap` (m) apart, all free.
-
-    Raises:
-        ConfigError: when n robots do not fit in the arena's free space.
-    """
-    spacing = 2.0 * radius + gap
-    cx, cy = layout.nest_xy
-    g = clearance.shape[0]
-    points = []
-    ring = 0
-    while len(points) < n:
-        if ring * spacing > layout.side_m:
-            raise ConfigError(
-                f"cannot place {n} robots in the {layout.env} arena (side {layout.side_m} m): "
-                f"only {len(points)} fit"
-            )
-        if ring == 0:
-            candidates = [(cx, cy)]
-        else:
-            candidates = []
-            corners = [(math.cos(math.pi / 3 * k), math.sin(math.pi / 3 * k)) for k in range(7)]
-            for k in range(6):
-                (ax, ay), (bx, by) = corners[k], corners[k + 1]
-                for s in range(ring):
-                    f = s / ring
-                    candidates.append(
-                        (
-                            cx + ring * spacing * (ax + f * (bx - ax)),
-                            cy + ring * spacing * (ay + f * (by - ay)),
-                        )
-                    )
-        for x, y in candidates:
-            ix, iy = int(x / cell), int(y / cell)
-            if 0 <= ix < g and 0 <= iy < g and clearance[ix, iy] >= radius:
-                points.append((x, y))
-                if len(points) == n:
-                    break
-        ring += 1
-    return np.array(points, dtype=np.float32)
 
 
 # ---------------------------------------------------------------- the batch context
@@ -158,7 +103,7 @@ class SimResult:
     timing: dict = field(default_factory=dict)
 
 
-def _fill_params(world, config: SimConfig, layout: Layout, grid_n: int) -> None:
+def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None:
     r = config.robot
     dt = config.dt_s
     fp = np.zeros(codes.N_FP, dtype=np.float32)
@@ -202,7 +147,17 @@ def _fill_params(world, config: SimConfig, layout: Layout, grid_n: int) -> None:
     ip[codes.IP_SCAAM_EVERY] = steps(config.scaam.mark_interval_s, dt)
     ip[codes.IP_SCAAM_ON_ENTRY] = int(config.scaam.on_cell_entry)
     ip[codes.IP_SCAAM_PREFER_AHEAD] = int(config.scaam.prefer_ahead)
-    ip[codes.IP_GRID_N] = grid_n
+    ip[codes.IP_GRID_N] = scene.grid_n
+    ip[codes.IP_NAV_N] = scene.nav_n
+    fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
+    fp[codes.FP_CLEAR_CAP] = CLEAR_CAP_M
+    if scene.spatial:
+        ip[codes.IP_RECT_BINS] = scene.rects.bins
+        fp[codes.FP_RECT_BIN_INV] = 1.0 / scene.rects.bin_m
+        ip[codes.IP_OBJ_BINS] = scene.objects.bins
+        fp[codes.FP_OBJ_BIN_INV] = 1.0 / scene.objects.bin_m
+        ip[codes.IP_ROBOT_BINS] = scene.robot_bins
+        fp[codes.FP_ROBOT_BIN_INV] = 1.0 / scene.robot_cell_m
     world.fp.from_numpy(fp)
     world.ip.from_numpy(ip)
 
@@ -222,24 +177,47 @@ def resolve_schedule(config: SimConfig, arch: str) -> str:
     return "fused"
 
 
-def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
+def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     """Write every robot, object and layout field for step 0."""
     T, N = batch.shape  # noqa: N806
-    cap_t, cap_n, cap_o, cap_l, cap_g = world.capacity[:5]
-    clr = np.full((cap_l, cap_g, cap_g), -1.0, dtype=np.float32)
-    nav = np.zeros((cap_l, cap_g, cap_g, 2), dtype=np.float32)
+    cap_t, cap_n, cap_o, cap_l = world.capacity[:4]
     obj = np.zeros((cap_l, cap_o, 2), dtype=np.float32)
     n_obj = np.zeros(cap_l, dtype=np.int32)
-    for k, (layout, (c, h)) in enumerate(zip(layouts, grids, strict=True)):
-        g = c.shape[0]
-        clr[k, :g, :g] = c
-        nav[k, :g, :g] = h
+    has_buildings = np.zeros(cap_l, dtype=np.int32)
+    nav = np.zeros(world.nav.shape + (2,), dtype=np.float32)
+    for k, layout in enumerate(layouts):
         obj[k, : len(layout.objects)] = layout.objects
         n_obj[k] = len(layout.objects)
-    world.clr.from_numpy(clr)
-    world.nav.from_numpy(nav)
+        has_buildings[k] = int(len(layout.buildings) > 0)
+        g = scene.nav[k].shape[0]
+        nav[k, :g, :g] = scene.nav[k]
     world.obj.from_numpy(obj)
     world.n_obj.from_numpy(n_obj)
+    world.has_buildings.from_numpy(has_buildings)
+    world.nav.from_numpy(nav)
+    if not scene.spatial:
+        clr = np.full(world.clr.shape, -1.0, dtype=np.float32)
+        for k, c in enumerate(scene.clr):
+            clr[k, : c.shape[0], : c.shape[1]] = c
+        world.clr.from_numpy(clr)
+    else:
+        rect = np.zeros(world.rect.shape + (4,), dtype=np.float32)
+        for k, layout in enumerate(layouts):
+            rect[k, : len(layout.buildings)] = layout.buildings
+        world.rect.from_numpy(rect)
+        for field_n, field_items, index in (
+            (world.rect_bin_n, world.rect_bin, scene.rects),
+            (world.obj_bin_n, world.obj_bin, scene.objects),
+        ):
+            counts = np.zeros(field_n.shape, dtype=np.int32)
+            items = np.zeros(field_items.shape, dtype=np.int32)
+            counts[: len(layouts)] = index.counts
+            items[: len(layouts), ..., : index.items.shape[-1]] = index.items
+            field_n.from_numpy(counts)
+            field_items.from_numpy(items)
+        world.robot_bin_n.fill(0)
+        world.robot_cell.fill(-1)
+    world.bin_overflow.fill(0)
 
     layout_of = np.zeros(cap_t, dtype=np.int32)
     layout_of[:T] = batch.layout_index
@@ -255,7 +233,7 @@ def _reset_world(world, batch: Batch, layouts, grids, starts, config) -> None:
 
     pos = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
     for t in range(T):
-        pos[t, :N] = starts[layout_of[t]]
+        pos[t, :N] = scene.starts[layout_of[t]]
     world.pos.from_numpy(pos)
     world.pos_prev.from_numpy(pos)
     angle = 2 * np.pi * uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, _S_START_HEADING)
@@ -345,15 +323,7 @@ def prepare(
     learning_time_s = np.asarray(learning_time_s, dtype=np.float64)
     if learning_time_s.shape != (config.n_trials,) or not (learning_time_s > 0).all():
         raise ConfigError("learning_time_s must give one positive value per trial")
-    r = config.robot.radius_m
-    grids = [layout_grids(lay, config.grid_cell_m, r) for lay in layouts]
-    starts = [
-        start_positions(
-            lay, c, config.n_robots, r, config.grid_cell_m, config.robot.collision_distance_m + 0.01
-        )
-        for lay, (c, _) in zip(layouts, grids, strict=True)
-    ]
-    grid_n = grids[0][0].shape[0]
+    scene = build_scene(config, layouts)
     cap_n = _pow2(config.n_robots, 4)
     capacity = (
         # Small runs share one world (and its compiled kernels): at least 4096 robot slots.
@@ -361,16 +331,17 @@ def prepare(
         cap_n,
         _pow2(max(len(lay.objects) for lay in layouts), 8),
         _pow2(len(layouts)),
-        64 * math.ceil(grid_n / 64),
+        scene.grid_capacity,
         controller.las_cells,
         controller.scaam_cells,
+        scene.spatial_capacity(config.n_trials, config.cell_capacity),
     )
     world = get_world(capacity)
     batch = Batch(world, config, seeds)
     batch.layout_index = layout_index
     batch.learning_time_s = learning_time_s
-    _reset_world(world, batch, layouts, grids, starts, config)
-    _fill_params(world, config, layouts[0], grid_n)
+    _reset_world(world, batch, layouts, scene, config)
+    _fill_params(world, config, layouts[0], scene)
     batch.layouts = layouts
     controller.start(batch, initial_state)
     return batch, controller
@@ -453,6 +424,11 @@ def simulate(
             world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, code, scaam_every, ablate)
         kernels.backend.ti.sync()
         kernel_s += time.perf_counter() - t0
+        if world.spatial and world.bin_overflow.to_numpy()[: batch.n_trials].any():
+            raise CapacityOverflow(
+                f"robot cell list overflow before step {s1}: more than {config.cell_capacity} "
+                "robots in one neighbour cell; raise cell_capacity"
+            )
         if progress is not None:
             progress((s1 - s0) * batch.n_trials * batch.n_robots)
         if s1 < n_steps:

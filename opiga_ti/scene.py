@@ -1,0 +1,183 @@
+"""The static part of a run: layouts turned into what the kernels read.
+
+Paper-sized arenas use a clearance grid and a homing grid at `grid_cell_m`
+(one load per query). Spatial scenes (large arenas or populations) bin
+buildings and objects (opiga_ti.spatial), file robots in a cell list, and keep
+a homing grid only for layouts with buildings, at most 1024 cells a side.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .config import SimConfig
+from .errors import ConfigError
+from .geometry import clearance_grid, distance_to_obstacles, home_direction_grid
+from .kernels import SpatialCapacity
+from .layouts import Layout
+from .spatial import BinnedIndex, object_index, rect_index, robot_cells
+
+SPATIAL_FROM_ROBOTS = 256  # auto: spatial scenes from this population ...
+SPATIAL_FROM_SIDE_M = 8.0  # ... or this arena side up
+NAV_MAX_CELLS = 1024  # homing-grid cells per side in spatial scenes
+BIN_M = 0.5  # building bins
+CLEAR_CAP_M = 0.5  # spatial clearance is exact up to this distance
+
+_GRID_CACHE: dict = {}
+
+
+def layout_grids(layout: Layout, cell_m: float, radius_m: float):
+    """(clearance (G, G), home direction (G, G, 2)) of a layout, cached."""
+    key = (layout.to_json(), cell_m, radius_m)
+    if key not in _GRID_CACHE:
+        if len(_GRID_CACHE) > 64:
+            _GRID_CACHE.clear()
+        clr = clearance_grid(layout, cell_m)
+        _GRID_CACHE[key] = (clr, home_direction_grid(layout, clr, cell_m, radius_m))
+    return _GRID_CACHE[key]
+
+
+def start_positions(layout: Layout, n: int, radius: float, gap: float) -> np.ndarray:
+    """(n, 2) float32 start points in hexagonal rings around the nest centre, `gap` (m)
+    between bodies, each at least radius + 1 cm from walls and buildings.
+
+    Raises:
+        ConfigError: when n robots do not fit in the arena's free space.
+    """
+    spacing = 2.0 * radius + gap
+    cx, cy = layout.nest_xy
+    corners = np.array([(math.cos(math.pi / 3 * k), math.sin(math.pi / 3 * k)) for k in range(7)])
+    placed, count, ring = [], 0, 0
+    while count < n:
+        if ring * spacing > layout.side_m:
+            raise ConfigError(
+                f"cannot place {n} robots in the {layout.env} arena (side {layout.side_m} m): "
+                f"only {count} fit"
+            )
+        if ring == 0:
+            pts = np.array([[cx, cy]])
+        else:
+            f = np.arange(ring)[:, None] / ring
+            pts = np.concatenate(
+                [corners[k] + f * (corners[k + 1] - corners[k]) for k in range(6)]
+            ) * (ring * spacing) + [cx, cy]
+        free = distance_to_obstacles(layout, pts[:, 0], pts[:, 1]) >= radius + 0.01
+        pts = pts[free][: n - count]
+        placed.append(pts)
+        count += len(pts)
+        ring += 1
+    return np.concatenate(placed).astype(np.float32)
+
+
+def spread_positions(layout: Layout, n: int, radius: float, gap: float) -> np.ndarray:
+    """(n, 2) float32 start points spread over the whole arena: a jittered square
+    lattice, free cells only, seeded by the layout (the same for every trial).
+
+    Raises:
+        ConfigError: when n robots do not fit.
+    """
+    side = layout.side_m
+    rng = np.random.default_rng(np.random.SeedSequence([layout.env_seed, 0x5EED]))
+    for m in range(max(1, math.ceil(math.sqrt(n))), 1 << 16):
+        spacing = side / m
+        slack = spacing - 2.0 * radius - gap
+        if slack < 0:
+            break
+        centres = (
+            np.stack(np.meshgrid(np.arange(m), np.arange(m), indexing="ij"), -1).reshape(-1, 2)
+            + 0.5
+        ) * spacing
+        pts = centres + rng.uniform(-slack / 2, slack / 2, centres.shape)
+        free = distance_to_obstacles(layout, pts[:, 0], pts[:, 1]) >= radius + 0.01
+        pts = pts[free]
+        if len(pts) >= n:
+            return pts[np.sort(rng.permutation(len(pts))[:n])].astype(np.float32)
+    raise ConfigError(f"cannot spread {n} robots over the {layout.env} arena (side {side} m)")
+
+
+@dataclass
+class Scene:
+    """Layouts plus the kernels' view of them (see the module docstring)."""
+
+    layouts: list
+    spatial: bool
+    starts: list  # (N, 2) per layout
+    grid_n: int = 1
+    clr: list = field(default_factory=list)  # (G, G) per layout (grid scenes)
+    nav: list = field(default_factory=list)  # (NG, NG, 2) per layout
+    nav_cell_m: float = 1.0
+    rects: BinnedIndex | None = None
+    objects: BinnedIndex | None = None
+    robot_bins: int = 1
+    robot_cell_m: float = 1.0
+
+    @property
+    def grid_capacity(self) -> int:
+        return 64 * math.ceil(self.grid_n / 64) if not self.spatial else 1
+
+    @property
+    def nav_n(self) -> int:
+        return max((h.shape[0] for h in self.nav), default=1)
+
+    def spatial_capacity(self, n_trials: int, cell_capacity: int) -> SpatialCapacity | None:
+        if not self.spatial:
+            return None
+        return SpatialCapacity(
+            rects=max(1, max(len(lay.buildings) for lay in self.layouts)),
+            rect_bins=self.rects.bins,
+            rect_per_bin=self.rects.items.shape[-1],
+            obj_bins=self.objects.bins,
+            obj_per_bin=self.objects.items.shape[-1],
+            robot_bins=self.robot_bins,
+            robot_per_bin=cell_capacity,
+            nav=self.nav_n,
+        )
+
+
+def use_spatial(config: SimConfig) -> bool:
+    if config.spatial != "auto":
+        return config.spatial == "on"
+    return config.n_robots >= SPATIAL_FROM_ROBOTS or config.layout.side_m > SPATIAL_FROM_SIDE_M
+
+
+def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
+    """Everything static the kernels need for these layouts."""
+    r = config.robot.radius_m
+    gap = config.robot.collision_distance_m + 0.01
+    place = start_positions if config.start == "nest" else spread_positions
+    starts = [place(lay, config.n_robots, r, gap) for lay in layouts]
+    if not use_spatial(config):
+        grids = [layout_grids(lay, config.grid_cell_m, r) for lay in layouts]
+        return Scene(
+            layouts=layouts,
+            spatial=False,
+            starts=starts,
+            grid_n=grids[0][0].shape[0],
+            clr=[c for c, _ in grids],
+            nav=[h for _, h in grids],
+            nav_cell_m=config.grid_cell_m,
+        )
+    side = layouts[0].side_m
+    nav_cell = max(config.grid_cell_m, side / NAV_MAX_CELLS)
+    nav = []
+    for lay in layouts:
+        if len(lay.buildings):
+            nav.append(home_direction_grid(lay, clearance_grid(lay, nav_cell), nav_cell, r))
+        else:
+            nav.append(np.zeros((1, 1, 2), dtype=np.float32))
+    reach = 2 * r + config.robot.sensor_range_m
+    bins, cell = robot_cells(side, reach)
+    return Scene(
+        layouts=layouts,
+        spatial=True,
+        starts=starts,
+        nav=nav,
+        nav_cell_m=nav_cell,
+        rects=rect_index(layouts, BIN_M, CLEAR_CAP_M),
+        objects=object_index(layouts, max(2.0 * config.robot.camera_range_m, 0.5)),
+        robot_bins=bins,
+        robot_cell_m=cell,
+    )
