@@ -12,6 +12,9 @@ environments and learning times differ per trial, not per launch.
 | generalization | Figs. 6-8      | 5 algorithms x 3 envs, seed 11, then seed 15 from its ends |
 | behaviour      | Figs. 2, 9, 10 | OPI-GA, Urban, populations 15 and 10, generation logs |
 | encounters     | Figs. 11-13    | OPI-GA, RN, 15 robots, 1.4 m arena, generation logs |
+| scaling        | beyond paper   | OPI-GA, CRW x RN, Urban x 15 .. 150 000 robots, density kept |
+
+`scaling` is not a paper experiment: it runs only when named (`--experiment scaling`).
 """
 
 from __future__ import annotations
@@ -42,6 +45,11 @@ class SweepConfig:
     encounter_arena_side_m: float = 1.4
     envs: tuple[str, ...] = ENVIRONMENTS
     algorithms: tuple[str, ...] = ALGORITHMS
+    scaling_populations: tuple[int, ...] = (15, 150, 1500, 15000, 150000)
+    scaling_trials: int = 2
+    scaling_duration_s: float = 60.0
+    scaling_algorithms: tuple[str, ...] = ("opiga", "crw")
+    scaling_envs: tuple[str, ...] = ("rn", "urban")
     memory_budget_mb: float = 1024.0
 
     def __post_init__(self):
@@ -59,16 +67,23 @@ class SweepConfig:
             "behaviour_trials",
             "encounter_population",
             "encounter_trials",
+            "scaling_trials",
         ):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")
-        for name in ("comparison_populations", "behaviour_populations"):
+        for name in ("comparison_populations", "behaviour_populations", "scaling_populations"):
             if any(v <= 0 for v in getattr(self, name)):
                 raise ConfigError(f"sweep.{name} must be positive integers")
         if any(v <= 0 for v in self.learning_times_s):
             raise ConfigError("sweep.learning_times_s must be positive")
         if len(self.generalization_seeds) != 2:
             raise ConfigError("sweep.generalization_seeds must be two layout seeds")
+        if any(a not in ALGORITHMS for a in self.scaling_algorithms):
+            raise ConfigError(f"sweep.scaling_algorithms: choose from {ALGORITHMS}")
+        if any(e not in ENVIRONMENTS for e in self.scaling_envs):
+            raise ConfigError(f"sweep.scaling_envs: choose from {ENVIRONMENTS}")
+        if self.scaling_duration_s <= 0:
+            raise ConfigError("sweep.scaling_duration_s must be positive")
         if self.encounter_arena_side_m <= 0 or self.memory_budget_mb <= 0:
             raise ConfigError("sweep.encounter_arena_side_m and memory_budget_mb must be positive")
 
@@ -87,6 +102,8 @@ class Cell:
     n_trials: int
     phase: str = "main"
     start_from_phase: str | None = None  # phase whose end states this cell starts from
+    layout_scale: float = 1.0  # lengths x this, object counts x its square (scaling)
+    duration_s: float | None = None  # None: the base config's
 
 
 @dataclass(frozen=True)
@@ -98,14 +115,33 @@ class Experiment:
 
 
 PRESETS = ("paper", "quick")
-EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
+PAPER_EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
+EXPERIMENTS = (*PAPER_EXPERIMENTS, "scaling")
 _DESCRIPTIONS = {
     "learning-time": ("Tables 2-4", "OPI-GA learning-time sweep per environment"),
     "comparison": ("Figs. 3-5", "all algorithms x environments x populations"),
     "generalization": ("Figs. 6-8", "seed-11 layout, then seed 15 from its end states"),
     "behaviour": ("Figs. 2, 9, 10", "OPI-GA generation logs, Urban, 15 and 10 robots"),
     "encounters": ("Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena"),
+    "scaling": ("beyond paper", "15 to 150 000 robots at the paper's densities"),
 }
+
+
+def scaled_layout(spec, k: float):
+    """A LayoutSpec k times larger: lengths x k, object and cluster counts x k^2, the
+    city zoomed (streets and nest clearance x k); robot-sized lengths unchanged."""
+    import dataclasses
+
+    if k == 1.0:
+        return spec
+    return dataclasses.replace(
+        spec,
+        side_m=spec.side_m * k,
+        n_objects=int(round(spec.n_objects * k * k)),
+        n_clusters=int(round(spec.n_clusters * k * k)),
+        street_width_m=spec.street_width_m * k,
+        nest_clear_m=spec.nest_clear_m * k,
+    )
 
 
 def preset(name: str) -> tuple[SimConfig, SweepConfig]:
@@ -120,6 +156,8 @@ def preset(name: str) -> tuple[SimConfig, SweepConfig]:
             generalization_trials=3,
             behaviour_trials=2,
             encounter_trials=3,
+            scaling_populations=(15, 150, 1500),
+            scaling_duration_s=10.0,
         )
     raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
 
@@ -200,5 +238,24 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                 sweep.encounter_trials,
             )
         )
+    elif name == "scaling":
+        for alg in sweep.scaling_algorithms:
+            for n in sweep.scaling_populations:
+                k = (n / 15) ** 0.5  # side x k keeps 15 robots and 20 objects per 4 m^2
+                for env in sweep.scaling_envs:
+                    cells.append(
+                        Cell(
+                            name,
+                            alg,
+                            env,
+                            n,
+                            lt[env] if env in lt else DEFAULT_LEARNING_TIME_S[env],
+                            seed,
+                            side * k,
+                            sweep.scaling_trials,
+                            layout_scale=k,
+                            duration_s=sweep.scaling_duration_s,
+                        )
+                    )
     paper, description = _DESCRIPTIONS[name]
     return Experiment(name, paper, description, tuple(cells))

@@ -87,7 +87,7 @@ def load_run(run_dir) -> RunData:
     root = Path(run_dir)
     if not root.is_dir():
         raise ConfigError(f"run directory {root} does not exist")
-    if not any((root / name).is_dir() for name in EXPERIMENTS):
+    if not any((root / name).is_dir() for name in (*EXPERIMENTS, "scaling")):
         raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
     data = RunData(root)
     for name in EXPERIMENTS:
@@ -568,6 +568,47 @@ FIGURES = [
 ]
 
 
+def fig_scaling(trials: pd.DataFrame):
+    """Per-robot outcomes and throughput against population (the `scaling` experiment)."""
+    fig = _figure(11.0, 7.5)
+    axes = fig.subplots(2, 2)
+    t = trials.assign(
+        collected_per_robot=trials["collected"] / trials["population"],
+        encounters_per_robot=trials["encounters"] / trials["population"],
+        collisions_per_robot=trials["collisions"] / trials["population"],
+    )
+    panels = [
+        ("collected_per_robot", "collections per robot"),
+        ("encounters_per_robot", "encounters per robot"),
+        ("collisions_per_robot", "collisions per robot"),
+        ("throughput_robot_steps_per_s", "throughput (robot-steps / s)"),
+    ]
+    for ax, (col, label) in zip(axes.ravel(), panels, strict=True):
+        for (alg, env), d in t.groupby(["algorithm", "env"]):
+            m = d.groupby("population")[col].mean()
+            ax.plot(
+                m.index,
+                m.values,
+                marker="o",
+                label=f"{ALGO_TITLES.get(alg, alg)}, {ENV_TITLES.get(env, env)}",
+            )
+        ax.set_xscale("log")
+        if col.startswith("throughput"):
+            ax.set_yscale("log")
+        ax.set_xlabel("population (robots, one trial)")
+        ax.set_ylabel(label)
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    duration = trials["duration_s"].iloc[0]
+    fig.suptitle(f"Scaling at the paper's robot and object densities ({duration:g} s trials)")
+    caption = (
+        "Arena side 2 m x sqrt(N / 15), 20 objects per 15 robots, one nest; means over "
+        f"{trials.groupby(['algorithm', 'env', 'population']).size().min()} trials. Throughput "
+        "counts the whole run of each batch, compilation included (small populations)."
+    )
+    return fig, caption
+
+
 def build_all(run_dir) -> dict:
     """Write every figure, table and ``report.md`` that ``run_dir`` allows.
 
@@ -615,6 +656,12 @@ def build_all(run_dir) -> dict:
         _save(fig, out / name)
         written.append(out / name)
         captions.append((f"figures/{name}", caption))
+    scaling = data.root / "scaling" / "trials.parquet"
+    if scaling.is_file():
+        fig, caption = fig_scaling(pd.read_parquet(scaling))
+        _save(fig, out / "fig_scaling.png")
+        written.append(out / "fig_scaling.png")
+        captions.append(("figures/fig_scaling.png", caption))
     agree = agreement(data.trials)
     agree.to_csv(out / "tables" / "agreement.csv", index=False)
     written.append(out / "tables" / "agreement.csv")

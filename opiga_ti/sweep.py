@@ -30,7 +30,16 @@ from . import __version__, kernels
 from .cli import fail, run_cli
 from .config import SimConfig, merge, to_dict
 from .errors import ConfigError
-from .experiments import EXPERIMENTS, PRESETS, Cell, SweepConfig, build, preset
+from .experiments import (
+    EXPERIMENTS,
+    PAPER_EXPERIMENTS,
+    PRESETS,
+    Cell,
+    SweepConfig,
+    build,
+    preset,
+    scaled_layout,
+)
 from .layouts import generate_layout
 from .rng import string_key, trial_seeds
 from .simulator import simulate
@@ -111,18 +120,27 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
     """Group cells into chunks and split each to fit the memory budget."""
     groups: dict = {}
     for cell in cells:
-        groups.setdefault(
-            (cell.algorithm, cell.population, cell.arena_side_m, cell.phase), []
-        ).append(cell)
+        key = (
+            cell.algorithm,
+            cell.population,
+            cell.arena_side_m,
+            cell.phase,
+            cell.layout_scale,
+            cell.duration_s,
+        )
+        groups.setdefault(key, []).append(cell)
     chunks = []
-    for (alg, n, side, phase), members in groups.items():
+    for (alg, n, side, phase, scale, duration), members in groups.items():
+        layout = scaled_layout(base.layout, scale)
         config = base.replace(
             algorithm=alg,
             n_robots=n,
             env=members[0].env,
-            layout=dataclasses.replace(base.layout, side_m=side),
+            layout=dataclasses.replace(layout, side_m=side),
+            duration_s=duration or base.duration_s,
         )
-        per_trial = ROBOT_BYTES * n + OBJECT_BYTES * 128 + 4 * config.scaam.cells_per_side**2
+        objects = max(128, 2 * layout.n_objects, 10 * layout.n_clusters)
+        per_trial = ROBOT_BYTES * n + OBJECT_BYTES * objects + 4 * config.scaam.cells_per_side**2
         if alg == "las":
             per_trial += 4 * n * config.las.cells_per_side**2
         max_trials = max(1, int(budget_mb * 2**20 // per_trial))
@@ -188,6 +206,7 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
         }
     )
     trials = pd.concat([labels, result.trials.drop(columns=["trial"])], axis=1)
+    trials["throughput_robot_steps_per_s"] = result.timing["robot_steps"] / result.timing["total_s"]
     trials = trials.rename(columns={"trial_index": "trial"})
     base = out / "chunks" / chunk.name
     if result.generations is not None:
@@ -241,7 +260,9 @@ def _fingerprint(resolved: dict) -> str:
     ]
 
 
-def run_experiment(name, base, sweep, out_root: Path, arch, trace_every, force, bar) -> dict:
+def run_experiment(
+    name, base, sweep, out_root: Path, arch, trace_every, force, bar, preset_name="custom"
+) -> dict:
     """Run (or resume) one experiment; returns its manifest."""
     exp = build(name, base, sweep)
     out = out_root / name
@@ -275,6 +296,7 @@ def run_experiment(name, base, sweep, out_root: Path, arch, trace_every, force, 
         "git_revision": git_revision(),
         "taichi_version": ".".join(map(str, kernels.backend.ti.__version__)),
         "arch": arch,
+        "preset": preset_name,
         "root_seed": base.seed,
         "started": started,
         "resolved_config": resolved,
@@ -327,6 +349,9 @@ def run_experiment(name, base, sweep, out_root: Path, arch, trace_every, force, 
         chunks=len(order),
         trials=int(len(trials)),
         robot_steps=int((trials["population"] * np.rint(trials["duration_s"] / base.dt_s)).sum()),
+        robot_steps_per_s_median=float(
+            trials.groupby("chunk")["throughput_robot_steps_per_s"].first().median()
+        ),
         seeds={"root": base.seed, "rule": "SeedSequence([root, *cell_key, trial])"},
     )
     write_json(manifest, manifest_path)
@@ -354,7 +379,7 @@ def parse_args(argv):
         "--experiment",
         action="append",
         metavar="NAME",
-        help="run this experiment (repeatable; default: all); see --list",
+        help="run this experiment (repeatable; default: the paper's five); see --list",
     )
     p.add_argument("--preset", default="paper", help=f"grid sizes: {', '.join(PRESETS)}")
     p.add_argument("--trials", type=int, help="trials per grid cell, for every experiment")
@@ -403,7 +428,7 @@ def main(argv=None) -> int:
         fail(f"--trials must be positive, got {args.trials}")
     if args.trace_every < 0:
         fail(f"--trace-every must be >= 0, got {args.trace_every}")
-    names = args.experiment or list(EXPERIMENTS)
+    names = args.experiment or list(PAPER_EXPERIMENTS)
     for name in names:
         if name not in EXPERIMENTS:
             fail(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
@@ -435,7 +460,9 @@ def main(argv=None) -> int:
         dynamic_ncols=True,
     ) as bar:
         for name in names:
-            run_experiment(name, base, sweep, out, args.arch, args.trace_every, args.force, bar)
+            run_experiment(
+                name, base, sweep, out, args.arch, args.trace_every, args.force, bar, args.preset
+            )
     wall = time.perf_counter() - t0
     print(f"{len(names)} experiment(s), {total / 1e6:.0f} M robot-steps in {wall:.1f} s -> {out}")
     if not args.no_figures:

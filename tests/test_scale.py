@@ -1,0 +1,167 @@
+"""Spatial worlds: cell-list neighbours equal brute force, binned buildings equal the grid,
+overflow is reported, and the scaling experiment's smallest grid runs."""
+
+import shutil
+
+import numpy as np
+import pytest
+
+from opiga_ti import SimConfig, simulate
+from opiga_ti.cli import run_cli
+from opiga_ti.layouts import LayoutSpec, generate_layout
+from opiga_ti.simulator import CapacityOverflow, prepare
+from opiga_ti.sweep import main as sweep_main
+
+from .helpers import body_clearance, ray_to_rectangles
+
+RADIUS = 0.0704
+
+
+def _sense(config, pos, angle):
+    batch, ctrl = prepare(config)
+    batch.set("pos", pos)
+    batch.set("pos_prev", pos)
+    batch.set("dirv", np.stack([np.cos(angle), np.sin(angle)], axis=-1))
+    w = batch.world
+    if w.spatial:
+        w._bin_robots(batch.n_trials, batch.n_robots)
+        w._file_robots(batch.n_trials, batch.n_robots)
+        w._sense_cells(0, batch.n_trials, batch.n_robots, ctrl.code)
+        assert not w.bin_overflow.to_numpy()[: batch.n_trials].any()
+    else:
+        w._sense_all(0, batch.n_trials, batch.n_robots, ctrl.code, 0)
+    return {k: batch.get(k) for k in ("reading", "contact", "encounters", "enc_fit_g", "mate")}
+
+
+@pytest.mark.parametrize("n", [40, 300, 1200])
+def test_cell_list_encounters_equal_brute_force(n):
+    side = 10.0
+    rng = np.random.default_rng(n)
+    pos = rng.uniform(0.4, side - 0.4, (2, n, 2))
+    cell = 0.5  # the robot cell side for this arena (opiga_ti.spatial.robot_cells)
+    pos[:, : n // 4] = np.round(pos[:, : n // 4] / cell) * cell  # exactly on cell borders
+    pos[:, n // 4 : n // 2, 0] = np.round(pos[:, n // 4 : n // 2, 0] / cell) * cell
+    angle = rng.uniform(0, 2 * np.pi, (2, n))
+    base = SimConfig(
+        env="rn",
+        algorithm="opiga",
+        n_robots=n,
+        n_trials=2,
+        duration_s=1.0,
+        layout=LayoutSpec(side_m=side, n_objects=0),
+    )
+    brute = _sense(base.replace(spatial="off"), pos, angle)
+    cells = _sense(base.replace(spatial="on"), pos, angle)
+    assert brute["encounters"].sum() >= n // 20  # dense enough to matter
+    for key in ("contact", "encounters", "enc_fit_g", "mate"):
+        np.testing.assert_array_equal(cells[key], brute[key], err_msg=key)
+    # Robot rays are exact in both; walls are far, so the readings agree to float rounding.
+    np.testing.assert_allclose(cells["reading"], brute["reading"], atol=1e-6)
+
+
+def test_cell_list_overflow_is_detected_and_reported():
+    config = SimConfig(
+        env="rn",
+        algorithm="crw",
+        n_robots=300,
+        n_trials=1,
+        duration_s=1.0,
+        spatial="on",
+        cell_capacity=2,
+        layout=LayoutSpec(side_m=10.0),
+    )
+    with pytest.raises(CapacityOverflow, match="cell list overflow"):
+        simulate(config)
+
+
+@pytest.mark.parametrize("env_seed", [11, 15])
+def test_binned_buildings_give_the_grid_ray_distances(env_seed):
+    layout = generate_layout("urban", env_seed)
+    n = 300
+    rng = np.random.default_rng(env_seed)
+    pos = np.zeros((n, 2))
+    k = 0
+    while k < n:
+        p = rng.uniform(0.08, 1.92, 2)
+        if body_clearance(layout, {"x": p[:1], "y": p[1:]})[0] > RADIUS + 0.002:
+            pos[k] = p
+            k += 1
+    angle = rng.uniform(0, 2 * np.pi, n)
+    # One robot per trial, so robots do not see each other.
+    config = SimConfig(
+        env="urban", env_seed=env_seed, algorithm="crw", n_robots=1, n_trials=n, duration_s=1.0
+    )
+    grid = _sense(config.replace(spatial="off"), pos[:, None], angle[:, None])["reading"][:, 0]
+    rects = _sense(config.replace(spatial="on"), pos[:, None], angle[:, None])["reading"][:, 0]
+    compared = 0
+    for i in range(n):
+        for k, off in enumerate((np.pi / 4, 0.0, -np.pi / 4)):
+            d = np.array([np.cos(angle[i] + off), np.sin(angle[i] + off)])
+            o = pos[i] + RADIUS * d
+            exact = ray_to_rectangles(o, d, layout, 0.1)
+            path = [o + s * d for s in np.linspace(0, exact, 20)[:-1]]
+            grazing = min(body_clearance(layout, {"x": [q[0]], "y": [q[1]]})[0] for q in path)
+            if grazing < 0.015:
+                continue
+            assert abs(rects[i, k] - exact) < 2e-3, (i, k)
+            assert abs(rects[i, k] - grid[i, k]) < 0.015, (i, k)  # within the 1 cm grid
+            compared += 1
+    assert compared > 500
+
+
+def test_spatial_runs_keep_the_invariants():
+    config = SimConfig(
+        env="urban",
+        algorithm="opiga",
+        n_robots=300,
+        n_trials=1,
+        duration_s=60.0,
+        trace_every=20,
+        layout=LayoutSpec(side_m=9.0, n_objects=400, street_width_m=1.35, nest_clear_m=0.7),
+    )
+    result = simulate(config)
+    assert result.timing["schedule"] == "per_step"
+    layout = result.layouts[0]
+    assert body_clearance(layout, result.trace).min() >= RADIUS - 1e-5
+    t = result.trials
+    assert (t["pickups"] == t["objects_taken"]).all()
+    assert (t["collected"] == t["pickups"] - t["carrying_at_end"]).all()
+    assert t["collected"].sum() > 0
+
+
+def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(
+        "[sweep]\nscaling_populations = [15, 150]\nscaling_trials = 1\nscaling_duration_s = 5.0\n"
+    )
+    out = tmp_path / "run"
+    code = run_cli(
+        sweep_main,
+        ["--experiment", "scaling", "--config", str(cfg), "--out", str(out), "--no-progress"],
+    )
+    assert code == 0
+    import pandas as pd
+
+    trials = pd.read_parquet(out / "scaling" / "trials.parquet")
+    assert sorted(trials["population"].unique()) == [15, 150]
+    side = trials.groupby("population")["arena_side_m"].first()
+    assert side[150] == pytest.approx(2.0 * np.sqrt(10))
+    objects = trials.groupby("population")["objects"].first()
+    assert objects[150] == 200
+    assert (trials["throughput_robot_steps_per_s"] > 0).all()
+    assert (out / "figures" / "fig_scaling.png").is_file()
+
+
+@pytest.mark.skipif(shutil.which("nvidia-smi") is None, reason="no NVIDIA GPU on this machine")
+def test_cuda_runs_the_per_step_schedule():  # pragma: no cover - needs a GPU
+    import subprocess
+    import sys
+
+    script = (
+        "from opiga_ti import SimConfig, simulate\n"
+        "r = simulate(SimConfig(env='urban', algorithm='opiga', n_robots=300, n_trials=2, "
+        "duration_s=20.0), arch='cuda')\n"
+        "assert r.timing['schedule'] == 'per_step'\n"
+        "print(r.trials.collected.sum())\n"
+    )
+    subprocess.run([sys.executable, "-c", script], check=True, timeout=600)
