@@ -9,6 +9,8 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
 
 import taichi as ti  # noqa: E402
+from taichi.lang.field import Field  # noqa: E402, F401
+from taichi.lang.matrix import MatrixField  # noqa: E402, F401
 
 ARCHES = ("cpu", "cuda", "vulkan")
 _state = {"arch": None, "threads": None}

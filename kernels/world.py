@@ -15,7 +15,7 @@ Two schedules run the same `@ti.func` physics (kernels/physics.py):
 
 from dataclasses import dataclass
 
-from .backend import ti
+from .backend import Field, MatrixField, ti
 from .codes import CTRL_SCAAM, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
 from .physics import (
     NO_CLAIM,
@@ -145,6 +145,19 @@ class World:
         self.las_target = robot(i32)
         self.las_phase = robot(i32)
         self.las_timer = robot(i32)
+
+    def nbytes(self) -> int:
+        """Bytes held by this world's fields."""
+        total = 0
+        for value in vars(self).values():
+            if isinstance(value, Field):
+                count = 1
+                for n in value.shape:
+                    count *= n
+                if isinstance(value, MatrixField):
+                    count *= value.n * value.m
+                total += 4 * count  # every field here is 32-bit
+        return total
 
     @ti.kernel
     def reset_claims(self, n_trials: ti.i32, n_objects: ti.i32):

@@ -4,7 +4,10 @@ Cases (all on one machine, one run, so ratios compare):
 - paper regime: 1000 trials x 15 robots, Urban, full physics, every controller;
 - breakdown: the same CRW case with one physics phase compiled out at a time
   (static rays, robot-robot checks, object scan); a phase's share is the time it
-  removes. Controller sync and Python are timed directly.
+  removes. Controller sync and Python are timed directly;
+- scaling: one trial of 10^4, 10^5, 10^6 robots (CRW, spread over an arena at
+  the paper's density, RN and Urban), per-step schedule with cell lists:
+  robot-steps per second and bytes per robot.
 
 Each case is timed `--repeat` times after a warm-up run (which compiles); the
 median is reported.
@@ -22,8 +25,10 @@ import time
 from . import __version__
 from .cli import fail, run_cli
 from .config import ALGORITHMS, SimConfig
+from .experiments import scaled_layout
 from .kernels import codes
-from .simulator import simulate
+from .layouts import LayoutSpec
+from .simulator import _WORLDS, simulate
 
 PHASES = {
     "static rays": codes.ABLATE_RAYS,
@@ -35,14 +40,16 @@ PHASES = {
 def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dict:
     """Median wall time of `simulate(config)` after one warm-up; returns a record."""
     simulate(config.replace(duration_s=config.dt_s * 40), arch=arch, ablate=ablate)
-    walls, kernel, python = [], [], []
+    walls, loops, python = [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         result = simulate(config, arch=arch, ablate=ablate)
         walls.append(time.perf_counter() - t0)
-        kernel.append(result.timing["kernel_s"])
+        loops.append(result.timing["total_s"])
         python.append(walls[-1] - result.timing["kernel_s"])
-    seconds = statistics.median(walls)
+    # Throughput over the whole call (setup included) for many-trial cases; over the
+    # stepping loop for single huge trials, whose one-off setup is reported apart.
+    seconds = statistics.median(loops if config.n_trials == 1 else walls)
     robot_steps = config.n_trials * config.n_robots * config.n_steps
     return {
         "controller": config.algorithm,
@@ -52,10 +59,29 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
         "steps": config.n_steps,
         "seconds": seconds,
         "robot_steps_per_s": robot_steps / seconds,
-        "python_share": statistics.median(python) / seconds,
+        "python_share": statistics.median(python) / statistics.median(walls),
+        "setup_s": statistics.median(walls) - statistics.median(loops),
         "schedule": result.timing["schedule"],
         "arch": arch,
     }
+
+
+def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int) -> dict:
+    """One trial of n robots at the paper's density; median of `repeat` runs."""
+    k = (n / 15) ** 0.5
+    config = SimConfig(
+        env=env,
+        algorithm="crw",
+        n_robots=n,
+        n_trials=1,
+        duration_s=n_steps * 0.032,
+        start="spread",
+        layout=scaled_layout(LayoutSpec(), k),
+    )
+    rec = time_case(config, arch, repeat)
+    world = next(iter(w for w in _WORLDS.values() if w.capacity[1] >= n and w.spatial))
+    rec.update(case="scaling", bytes_per_robot=world.nbytes() / n)
+    return rec
 
 
 def paper_regime(duration_s: float, trials: int) -> SimConfig:
@@ -70,6 +96,12 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per case")
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--quick", action="store_true", help="50 trials, 10 s, 1 repeat (smoke test)")
+    p.add_argument(
+        "--scaling",
+        default="10000,100000,1000000",
+        help="populations of the scaling table (comma-separated; '' skips it)",
+    )
+    p.add_argument("--scaling-steps", type=int, default=100, help="steps per scaling case")
     p.error = fail
     args = p.parse_args(argv)
     if args.quick:
@@ -101,6 +133,19 @@ def main(argv=None) -> int:
         rec["phase_share"] = share
         print(f"  {phase:<32} {100 * share:5.1f}%")
     print(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
+    populations = [int(v) for v in args.scaling.split(",") if v.strip()]
+    if populations:
+        print("\nscaling: one trial, CRW, robots spread at the paper's density, per-step schedule")
+        head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
+        print(f"{head} {'ns/robot-step':>14}")
+    for n in populations:
+        for env in ("rn", "urban"):
+            rec = scaling_case(n, env, args.arch, args.scaling_steps, args.repeat)
+            records.append(rec)
+            print(
+                f"{n:>9} {env:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
+                f"{rec['bytes_per_robot']:>12.0f} {1e9 / rec['robot_steps_per_s']:>14.1f}"
+            )
     if args.json:
         with open(args.json, "w") as fh:
             json.dump(records, fh, indent=1)

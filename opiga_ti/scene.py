@@ -30,8 +30,18 @@ _GRID_CACHE: dict = {}
 
 
 def layout_grids(layout: Layout, cell_m: float, radius_m: float):
-    """(clearance (G, G), home direction (G, G, 2)) of a layout, cached."""
-    key = (layout.to_json(), cell_m, radius_m)
+    """(clearance (G, G), home direction (G, G, 2)) of a layout, cached.
+
+    Both depend only on the walls, buildings and nest, which key the cache.
+    """
+    key = (
+        layout.side_m,
+        tuple(layout.nest_xy),
+        layout.nest_radius_m,
+        layout.buildings.tobytes(),
+        cell_m,
+        radius_m,
+    )
     if key not in _GRID_CACHE:
         if len(_GRID_CACHE) > 64:
             _GRID_CACHE.clear()
@@ -165,7 +175,7 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
     nav = []
     for lay in layouts:
         if len(lay.buildings):
-            nav.append(home_direction_grid(lay, clearance_grid(lay, nav_cell), nav_cell, r))
+            nav.append(layout_grids(lay, nav_cell, r)[1])
         else:
             nav.append(np.zeros((1, 1, 2), dtype=np.float32))
     reach = 2 * r + config.robot.sensor_range_m
