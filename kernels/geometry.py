@@ -116,3 +116,21 @@ def _func_left(v):
 @ti.func
 def _func_right(v):
     return ti.Vector([v[1], -v[0]])
+
+
+@ti.func
+def _func_bin(p, inv, n):
+    """Bin (bx, by) of point p in a square index of n bins per side, 1 / bin side = inv."""
+    bx = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n - 1)
+    by = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n - 1)
+    return bx, by
+
+
+@ti.func
+def _func_near_block(p, inv, n):
+    """Lower corner (x0, y0) of the 2 x 2 bins nearest to p: with bins at least twice a
+    radius wide, they hold every point within that radius of p."""
+    bx, by = _func_bin(p, inv, n)
+    x0 = bx - 1 if p[0] * inv - bx < 0.5 else bx
+    y0 = by - 1 if p[1] * inv - by < 0.5 else by
+    return x0, y0

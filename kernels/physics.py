@@ -60,8 +60,10 @@ from .codes import (
 )
 from .geometry import (
     SQRT_HALF,
+    _func_bin,
     _func_clearance,
     _func_left,
+    _func_near_block,
     _func_ray_circle,
     _func_right,
     _func_rotate,
@@ -197,14 +199,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     n_bins = w.ip[IP_ROBOT_BINS]
     cap = w.robot_bin.shape[3]
     inv = w.fp[FP_ROBOT_BIN_INV]
-    fx = p[0] * inv
-    fy = p[1] * inv
-    bx = ti.min(ti.max(ti.cast(fx, ti.i32), 0), n_bins - 1)
-    by = ti.min(ti.max(ti.cast(fy, ti.i32), 0), n_bins - 1)
-    # Cells are at least twice the reach: the reach disc meets the robot's cell and
-    # at most its neighbours on the nearer side in x and in y (a 2 x 2 block).
-    x0 = bx - 1 if fx - bx < 0.5 else bx
-    y0 = by - 1 if fy - by < 0.5 else by
+    x0, y0 = _func_near_block(p, inv, n_bins)
     for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
         if 0 <= nx < n_bins and 0 <= ny < n_bins:
             for k in range(ti.min(w.robot_bin_n[t, nx, ny], cap)):
@@ -234,9 +229,7 @@ def _func_bin_insert(w: ti.template(), t, i):
     """File robot i in its cell; a full cell raises the trial's overflow flag."""
     n_bins = w.ip[IP_ROBOT_BINS]
     inv = w.fp[FP_ROBOT_BIN_INV]
-    p = w.pos[t, i]
-    bx = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n_bins - 1)
-    by = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n_bins - 1)
+    bx, by = _func_bin(w.pos[t, i], inv, n_bins)
     k = ti.atomic_add(w.robot_bin_n[t, bx, by], 1)
     if k < w.robot_bin.shape[3]:
         w.robot_bin[t, bx, by, k] = i
@@ -431,13 +424,8 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                 if ti.static(w.spatial):
                     n_bins = w.ip[IP_OBJ_BINS]
                     inv = w.fp[FP_OBJ_BIN_INV]
-                    fx = p[0] * inv
-                    fy = p[1] * inv
-                    bx = ti.min(ti.max(ti.cast(fx, ti.i32), 0), n_bins - 1)
-                    by = ti.min(ti.max(ti.cast(fy, ti.i32), 0), n_bins - 1)
-                    # Bins are at least twice the camera range: 2 x 2 bins cover it.
-                    x0 = bx - 1 if fx - bx < 0.5 else bx
-                    y0 = by - 1 if fy - by < 0.5 else by
+                    # Bins are at least twice the camera range wide.
+                    x0, y0 = _func_near_block(p, inv, n_bins)
                     for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
                         if 0 <= nx < n_bins and 0 <= ny < n_bins:
                             for k in range(w.obj_bin_n[lay, nx, ny]):
