@@ -583,6 +583,8 @@ def fig_scaling(trials: pd.DataFrame):
         ("collisions_per_robot", "collisions per robot"),
         ("throughput_robot_steps_per_s", "throughput (robot-steps / s)"),
     ]
+    if "throughput_robot_steps_per_s" not in t:
+        t = t.assign(throughput_robot_steps_per_s=np.nan)
     for ax, (col, label) in zip(axes.ravel(), panels, strict=True):
         for (alg, env), d in t.groupby(["algorithm", "env"]):
             m = d.groupby("population")[col].mean()
@@ -658,7 +660,16 @@ def build_all(run_dir) -> dict:
         captions.append((f"figures/{name}", caption))
     scaling = data.root / "scaling" / "trials.parquet"
     if scaling.is_file():
-        fig, caption = fig_scaling(pd.read_parquet(scaling))
+        trials = pd.read_parquet(scaling)
+        timing = scaling.with_name("timing.parquet")
+        if timing.is_file():
+            speed = (
+                pd.read_parquet(timing)
+                .groupby(["algorithm", "population"])["throughput_robot_steps_per_s"]
+                .mean()
+            )
+            trials = trials.join(speed, on=["algorithm", "population"])
+        fig, caption = fig_scaling(trials)
         _save(fig, out / "fig_scaling.png")
         written.append(out / "fig_scaling.png")
         captions.append(("figures/fig_scaling.png", caption))

@@ -335,7 +335,15 @@ def run_experiment(
             if kind == "trials":
                 df = df.sort_values(sort, kind="stable").reset_index(drop=True)
                 tables[kind] = df
-                write_parquet(df.drop(columns=["chunk", "chunk_wall_s"]), out / "trials.parquet")
+                timing_cols = ["chunk", "chunk_wall_s", "throughput_robot_steps_per_s"]
+                write_parquet(df.drop(columns=timing_cols), out / "trials.parquet")
+                # Timings differ between runs; they live apart from the results.
+                timing = df.groupby(["chunk", "algorithm", "population"], as_index=False).agg(
+                    trials=("trial", "size"),
+                    chunk_wall_s=("chunk_wall_s", "first"),
+                    throughput_robot_steps_per_s=("throughput_robot_steps_per_s", "first"),
+                )
+                write_parquet(timing, out / "timing.parquet")
             else:
                 extra = ["generation", "robot"] if kind == "generations" else ["step", "robot"]
                 df = df.sort_values(sort + extra, kind="stable").reset_index(drop=True)

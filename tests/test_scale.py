@@ -148,7 +148,9 @@ def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
     assert side[150] == pytest.approx(2.0 * np.sqrt(10))
     objects = trials.groupby("population")["objects"].first()
     assert objects[150] == 200
-    assert (trials["throughput_robot_steps_per_s"] > 0).all()
+    timing = pd.read_parquet(out / "scaling" / "timing.parquet")
+    assert (timing["throughput_robot_steps_per_s"] > 0).all()
+    assert "throughput_robot_steps_per_s" not in trials
     assert (out / "figures" / "fig_scaling.png").is_file()
 
 
