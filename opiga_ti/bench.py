@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import platform
 import statistics
 import sys
@@ -91,7 +92,12 @@ def paper_regime(duration_s: float, trials: int) -> SimConfig:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m opiga_ti.bench", description=__doc__.split("\n")[0])
     p.add_argument("--json", metavar="FILE", help="write the records as a JSON list")
-    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    p.add_argument(
+        "--arch",
+        default=os.environ.get("OPIGA_ARCH", "cpu"),
+        choices=("cpu", "cuda", "vulkan"),
+        help="default: $OPIGA_ARCH or cpu",
+    )
     p.add_argument("--trials", type=int, default=1000)
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per case")
     p.add_argument("--repeat", type=int, default=3)
