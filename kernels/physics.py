@@ -103,8 +103,9 @@ def _func_encounter(w: ti.template(), t, i, j):
     if f_j > f_i:
         w.enc_fit_g[t, i] += 1
         # Equal fitness: the lower id, so the result does not depend on meeting order.
-        if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and j < w.mate[t, i]):
-            w.mate[t, i] = j
+        r_j = w.rid[t, j]
+        if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
+            w.mate[t, i] = r_j
             w.mate_f[t, i] = f_j
 
 
@@ -200,7 +201,9 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     cap = w.robot_bin.shape[3]
     inv = w.fp[FP_ROBOT_BIN_INV]
     x0, y0 = _func_near_block(p, inv, n_bins)
-    for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
+    for a, b in ti.static(ti.ndrange(2, 2)):
+        nx = x0 + a
+        ny = y0 + b
         if 0 <= nx < n_bins and 0 <= ny < n_bins:
             for k in range(ti.min(w.robot_bin_n[t, nx, ny], cap)):
                 j = w.robot_bin[t, nx, ny, k]
@@ -349,7 +352,7 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
     right_blocked = rd[2] < limit
     turned = 1
     if w.stuck[t, i] >= STUCK_TURNS:
-        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], i, step, S_AVOID)
+        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], w.rid[t, i], step, S_AVOID)
         d = ti.Vector([ti.cos(angle), ti.sin(angle)])
         w.stuck[t, i] = 0
     elif front_blocked:
@@ -359,7 +362,7 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
             d = _func_left(d)
         elif rd[2] > rd[0]:
             d = _func_right(d)
-        elif _func_uniform(w.tseed[t], i, step, S_AVOID) < 0.5:
+        elif _func_uniform(w.tseed[t], w.rid[t, i], step, S_AVOID) < 0.5:
             d = _func_left(d)
         else:
             d = _func_right(d)
@@ -424,11 +427,16 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                 if ti.static(w.spatial):
                     n_bins = w.ip[IP_OBJ_BINS]
                     inv = w.fp[FP_OBJ_BIN_INV]
-                    # Bins are at least twice the camera range wide.
+                    # Bins are at least twice the camera range wide; positions are
+                    # filed beside the ids, so far objects cost no random reads.
                     x0, y0 = _func_near_block(p, inv, n_bins)
+                    reach2 = ti.max(cam2, pick2)
                     for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
                         if 0 <= nx < n_bins and 0 <= ny < n_bins:
                             for k in range(w.obj_bin_n[lay, nx, ny]):
+                                dv = w.obj_bin_pos[lay, nx, ny, k] - p
+                                if dv.dot(dv) >= reach2:
+                                    continue
                                 o = w.obj_bin[lay, nx, ny, k]
                                 best_pick, candidate, best_seen, seen = _func_consider_object(
                                     w,
@@ -461,7 +469,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                             seen,
                         )
         if candidate >= 0:
-            ti.atomic_min(w.claim[t, candidate], i)
+            ti.atomic_min(w.claim[t, candidate], w.rid[t, i])
         elif seen >= 0:
             if _func_line_of_sight(w, lay, p, w.obj[lay, seen]) == 1:
                 state = APPROACHING
@@ -499,7 +507,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                 w.stuck[t, i] = 0
             else:
                 d = w.dirv[t, i]
-                if _func_uniform(w.tseed[t], i, step, S_BLOCKED) < 0.5:
+                if _func_uniform(w.tseed[t], w.rid[t, i], step, S_BLOCKED) < 0.5:
                     w.dirv[t, i] = _func_left(d)
                 else:
                     w.dirv[t, i] = _func_right(d)
@@ -529,9 +537,9 @@ def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
     """Phase 3: the lowest-id claimant takes its object and heads home."""
     o = w.candidate[t, i]
     if o >= 0:
-        if w.claim[t, o] == i:
+        if w.claim[t, o] == w.rid[t, i]:
             w.claim[t, o] = NO_CLAIM
-            w.taken_by[t, o] = i
+            w.taken_by[t, o] = w.rid[t, i]
             ti.atomic_sub(w.n_left[t], 1)
             w.pickups[t, i] += 1
             w.carried[t, i] = o

@@ -75,7 +75,7 @@ from .rng import _func_uniform
 @ti.func
 def _func_crw_turn(w: ti.template(), t, i, step):
     """One correlated-random-walk decision: ahead, left, right or back."""
-    u = _func_uniform(w.tseed[t], i, step, S_CRW)
+    u = _func_uniform(w.tseed[t], w.rid[t, i], step, S_CRW)
     ahead = w.fp[FP_CRW_AHEAD]
     side = (1.0 - ahead) / 3.0
     d = w.dirv[t, i]
@@ -106,7 +106,7 @@ def _func_pmf_normalise(w: ti.template(), t, i):
 @ti.func
 def _func_pmf_resample(w: ti.template(), t, i, step, stream):
     """Draw the strategy from the PMF."""
-    u = _func_uniform(w.tseed[t], i, step, stream)
+    u = _func_uniform(w.tseed[t], w.rid[t, i], step, stream)
     chosen = N_STRATEGIES - 1
     found = 0
     acc = 0.0
@@ -133,7 +133,9 @@ def _func_opiga_clock(w: ti.template(), t, i, step):
             w.events[t, i] |= EV_STRATEGY_END
         _func_pmf_resample(w, t, i, step, S_RESAMPLE_WINDOW)
         w.found_win[t, i] = 0
-        w.turn_sign[t, i] = 1 if _func_uniform(w.tseed[t], i, step, S_CIRCLE_DIR) < 0.5 else -1
+        w.turn_sign[t, i] = (
+            1 if _func_uniform(w.tseed[t], w.rid[t, i], step, S_CIRCLE_DIR) < 0.5 else -1
+        )
 
 
 @ti.func
@@ -182,14 +184,14 @@ def _func_opiga_find(w: ti.template(), t, i, step):
 @ti.func
 def _func_levy_search(w: ti.template(), t, i, step):
     if w.run_left[t, i] <= 0.0:
-        u = _func_uniform(w.tseed[t], i, step, S_LEVY_LEN)
+        u = _func_uniform(w.tseed[t], w.rid[t, i], step, S_LEVY_LEN)
         lo = w.fp[FP_LEVY_MIN]
         hi = w.fp[FP_LEVY_MAX]
         a = w.fp[FP_LEVY_MU] - 1.0
         # Inverse CDF of the power law p(l) ~ l^-mu truncated to [lo, hi].
         tail = ti.pow(lo / hi, a)
         w.run_left[t, i] = lo * ti.pow(1.0 - u * (1.0 - tail), -1.0 / a)
-        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], i, step, S_LEVY_DIR)
+        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], w.rid[t, i], step, S_LEVY_DIR)
         w.dirv[t, i] = ti.Vector([ti.cos(angle), ti.sin(angle)])
         if step > 0:
             w.events[t, i] |= EV_RUN_DONE
@@ -209,7 +211,7 @@ def _func_las_cell(w: ti.template(), p):
 def _func_las_choose(w: ti.template(), t, i, step):
     """Sample a target cell from the robot's probability vector and start travelling."""
     n_cells = w.ip[IP_LAS_CELLS] * w.ip[IP_LAS_CELLS]
-    u = _func_uniform(w.tseed[t], i, step, S_LAS_TARGET)
+    u = _func_uniform(w.tseed[t], w.rid[t, i], step, S_LAS_TARGET)
     chosen = n_cells - 1
     acc = 0.0
     for c in range(n_cells):
@@ -356,7 +358,7 @@ def _func_scaam_search(w: ti.template(), t, i, step):
                     if w.marks[t, ax, ay] == best:
                         ahead_best = 1
         if ties > 0 and ahead_best == 0:
-            u = _func_uniform(w.tseed[t], i, step, S_SCAAM_TIE)
+            u = _func_uniform(w.tseed[t], w.rid[t, i], step, S_SCAAM_TIE)
             pick = ti.min(ti.cast(u * ties, ti.i32), ties - 1)
             seen = 0
             for k in ti.static(range(4)):

@@ -66,6 +66,9 @@ class World:
         # spatial: None (grid obstacles, all-pairs neighbours) or a SpatialCapacity.
         self.spatial = spatial is not None
         sp = spatial or SpatialCapacity()
+        # Every per-robot field, in slot order; spatial runs may permute slots (robots
+        # sorted by cell for memory locality): `rid` keeps each robot's identity.
+        self.robot_fields: list = []
         f32, i32 = ti.f32, ti.i32
         vec2 = ti.types.vector(2, f32)
 
@@ -82,10 +85,13 @@ class World:
         self.rect_bin = ti.field(i32, (L, sp.rect_bins, sp.rect_bins, sp.rect_per_bin))
         self.obj_bin_n = ti.field(i32, (L, sp.obj_bins, sp.obj_bins))
         self.obj_bin = ti.field(i32, (L, sp.obj_bins, sp.obj_bins, sp.obj_per_bin))
+        self.obj_bin_pos = ti.field(vec2, (L, sp.obj_bins, sp.obj_bins, sp.obj_per_bin))
         robot_bins = sp.robot_bins if self.spatial else 1
         self.robot_bin_n = ti.field(i32, (T, robot_bins, robot_bins))
         self.robot_bin = ti.field(i32, (T, robot_bins, robot_bins, sp.robot_per_bin))
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
+        if self.spatial:
+            self.robot_fields.append(self.robot_cell)
         self.bin_overflow = ti.field(i32, T)
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
@@ -98,8 +104,10 @@ class World:
         self.n_left = ti.field(i32, T)  # objects not yet taken
         self.marks = ti.field(f32, (T, scaam_cells, scaam_cells))
 
-        def robot(dtype):
-            return ti.field(dtype, (T, N))
+        def robot(dtype, *extra):
+            f = ti.field(dtype, (T, N, *extra))
+            self.robot_fields.append(f)
+            return f
 
         self.pos = robot(vec2)  # m
         self.pos_prev = robot(vec2)  # m, before the last move
@@ -114,7 +122,8 @@ class World:
         self.contact = robot(i32)
         self.gap = robot(f32)  # m, nearest body gap (fused sensing scratch)
         self.contact_prev = robot(i32)
-        self.reading = ti.field(f32, (T, N, 3))  # m: left, front, right
+        self.rid = robot(i32)  # the robot's id (slot order may change)
+        self.reading = robot(f32, 3)  # m: left, front, right
         self.collected = robot(i32)
         self.pickups = robot(i32)
         self.collisions = robot(i32)
@@ -130,8 +139,8 @@ class World:
         # Levy
         self.run_left = robot(f32)  # m
         # OPI-GA behaviour
-        self.pmf = ti.field(f32, (T, N, N_STRATEGIES))
-        self.succ = ti.field(i32, (T, N, N_STRATEGIES))
+        self.pmf = robot(f32, N_STRATEGIES)
+        self.succ = robot(i32, N_STRATEGIES)
         self.found = robot(i32)
         self.found_win = robot(i32)
         self.energy = robot(f32)
@@ -141,7 +150,7 @@ class World:
         self.strategy = robot(i32)
         self.turn_sign = robot(i32)
         # LAS
-        self.las_p = ti.field(f32, (T, N, las_cells))
+        self.las_p = robot(f32, las_cells)
         self.las_target = robot(i32)
         self.las_phase = robot(i32)
         self.las_timer = robot(i32)

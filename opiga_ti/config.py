@@ -108,6 +108,7 @@ class SimConfig:
     grid_cell_m: float = 0.01
     start: str = "nest"  # "nest": packed around the nest (paper); "spread": over the arena
     spatial: str = "auto"  # "on": binned obstacles and cell-list neighbours; "auto": large runs
+    reorder_every: int = 0  # spatial runs: steps between sorting robots into cell order (0: never)
     cell_capacity: int = 24  # robots per neighbour cell (spatial runs); overflow is an error
     layout: LayoutSpec = field(default_factory=LayoutSpec)
     robot: RobotConfig = field(default_factory=RobotConfig)
@@ -173,6 +174,8 @@ def validate(c: SimConfig) -> None:
         raise ConfigError(f"start must be 'nest' or 'spread', got {c.start!r}")
     if c.spatial not in ("auto", "on", "off"):
         raise ConfigError(f"spatial must be 'auto', 'on' or 'off', got {c.spatial!r}")
+    if not isinstance(c.reorder_every, int) or c.reorder_every < 0:
+        raise ConfigError(f"reorder_every must be an integer >= 0, got {c.reorder_every!r}")
     if not isinstance(c.cell_capacity, int) or c.cell_capacity < 1:
         raise ConfigError(f"cell_capacity must be a positive integer, got {c.cell_capacity!r}")
     if not isinstance(c.trace_every, int) or c.trace_every < 0:

@@ -49,7 +49,9 @@ class Batch:
     """The run in progress: its world, sizes and seeds, and numpy access to fields.
 
     `get(name)` returns a copy of the in-use block [:T, :N, ...] of a robot
-    field; `set(name, values)` writes it (values broadcast to that block).
+    field, in robot-id order; `set(name, values)` writes it (values broadcast to
+    that block). Spatial runs keep robots in cell order in memory (`reorder`);
+    get and set hide that.
     """
 
     def __init__(self, world, config: SimConfig, seeds: np.ndarray):
@@ -59,16 +61,37 @@ class Batch:
         self.n_trials = len(seeds)
         self.n_robots = config.n_robots
         self.shape = (self.n_trials, self.n_robots)
+        self._t = np.arange(self.n_trials)[:, None]
+        self.rid = None  # (T, N) robot id in each slot; None: slot k holds robot k
 
     def get(self, name: str) -> np.ndarray:
-        return getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots].copy()
+        block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]
+        if self.rid is None:
+            return block.copy()
+        out = np.empty_like(block)
+        out[self._t, self.rid] = block
+        return out
 
     def set(self, name: str, values) -> None:
         f = getattr(self.world, name)
         full = f.to_numpy()
         block = full[: self.n_trials, : self.n_robots]
-        block[...] = np.broadcast_to(np.asarray(values, dtype=full.dtype), block.shape)
+        values = np.broadcast_to(np.asarray(values, dtype=full.dtype), block.shape)
+        block[...] = values if self.rid is None else values[self._t, self.rid]
         f.from_numpy(full)
+
+    def reorder(self, cell_m: float) -> None:
+        """Sort each trial's robots into cell order in memory (identity kept in `rid`)."""
+        pos = self.world.pos.to_numpy()[: self.n_trials, : self.n_robots]
+        key = np.floor(pos[..., 0] / cell_m) * 1e6 + np.floor(pos[..., 1] / cell_m)
+        perm = np.argsort(key, axis=1, kind="stable")
+        for f in self.world.robot_fields:
+            full = f.to_numpy()
+            full[: self.n_trials, : self.n_robots] = full[: self.n_trials, : self.n_robots][
+                self._t, perm
+            ]
+            f.from_numpy(full)
+        self.rid = self.world.rid.to_numpy()[: self.n_trials, : self.n_robots].copy()
 
     def get_trial(self, name: str) -> np.ndarray:
         return getattr(self.world, name).to_numpy()[: self.n_trials].copy()
@@ -215,6 +238,15 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
             items[: len(layouts), ..., : index.items.shape[-1]] = index.items
             field_n.from_numpy(counts)
             field_items.from_numpy(items)
+        obj_pos = np.zeros(world.obj_bin_pos.shape + (2,), dtype=np.float32)
+        for k, layout in enumerate(layouts):
+            items = scene.objects.items[k]
+            filled = np.arange(items.shape[-1]) < scene.objects.counts[k][..., None]
+            pos = np.zeros(items.shape + (2,), dtype=np.float32)
+            if len(layout.objects):
+                pos[filled] = layout.objects[items[filled]]
+            obj_pos[k, :, :, : items.shape[-1]] = pos
+        world.obj_bin_pos.from_numpy(obj_pos)
         world.robot_bin_n.fill(0)
         world.robot_cell.fill(-1)
     world.bin_overflow.fill(0)
@@ -273,6 +305,9 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     for name in ("run_left", "energy", "e0", "penalty", "speed", "reading", "gap"):
         getattr(world, name).fill(0.0)
     world.turn_sign.fill(1)
+    rid = np.zeros(world.rid.shape, dtype=np.int32)
+    rid[:] = np.arange(cap_n)[None, :]
+    world.rid.from_numpy(rid)
     world.mate_f.fill(-1.0)
     world.pmf.fill(1.0 / codes.N_STRATEGIES)
     world.las_p.fill(0.0)
@@ -340,6 +375,7 @@ def prepare(
     batch = Batch(world, config, seeds)
     batch.layout_index = layout_index
     batch.learning_time_s = learning_time_s
+    batch.robot_cell_m = scene.robot_cell_m
     _reset_world(world, batch, layouts, scene, config)
     _fill_params(world, config, layouts[0], scene)
     batch.layouts = layouts
@@ -402,6 +438,9 @@ def simulate(
         sync |= set(range(k, n_steps, k))
     if progress is not None:
         sync |= set(range(PROGRESS_EVERY, n_steps, PROGRESS_EVERY))
+    reorder = world.spatial and schedule == "per_step" and config.reorder_every > 0
+    if reorder:
+        sync |= set(range(config.reorder_every, n_steps, config.reorder_every))
     sync = sorted(s for s in sync if 0 < s < n_steps) + [n_steps]
     frames = []
 
@@ -432,6 +471,8 @@ def simulate(
         if progress is not None:
             progress((s1 - s0) * batch.n_trials * batch.n_robots)
         if s1 < n_steps:
+            if reorder and s1 % config.reorder_every == 0:
+                batch.reorder(batch.robot_cell_m)
             if k and s1 % k == 0:
                 capture(s1)
             if s1 in controller_sync:

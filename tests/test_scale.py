@@ -167,3 +167,23 @@ def test_cuda_runs_the_per_step_schedule():  # pragma: no cover - needs a GPU
         "print(r.trials.collected.sum())\n"
     )
     subprocess.run([sys.executable, "-c", script], check=True, timeout=600)
+
+
+@pytest.mark.parametrize("algorithm", ["opiga", "las"])
+def test_reordering_robots_in_memory_changes_no_result(algorithm):
+    config = SimConfig(
+        env="urban",
+        algorithm=algorithm,
+        n_robots=400,
+        n_trials=2,
+        duration_s=15.0,
+        layout=LayoutSpec(side_m=10.0, n_objects=500, street_width_m=1.5, nest_clear_m=0.75),
+    )
+    sorted_ = simulate(config.replace(reorder_every=64))
+    plain = simulate(config.replace(reorder_every=0))
+    for col in ("collected", "collisions", "encounters", "pickups", "x", "y"):
+        np.testing.assert_array_equal(sorted_.robots[col], plain.robots[col], err_msg=col)
+    if algorithm == "opiga":
+        import pandas as pd
+
+        pd.testing.assert_frame_equal(sorted_.generations, plain.generations)
