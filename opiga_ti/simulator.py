@@ -80,6 +80,14 @@ class Batch:
         block[...] = values if self.rid is None else values[self._t, self.rid]
         f.from_numpy(full)
 
+    def take_events(self, trials: np.ndarray | None = None) -> np.ndarray:
+        """(T, N) int32: the `kernels.codes.EV_*` bits each robot raised since they were
+        last taken (or the start); clears them, only in `trials` (bool (T,)) if given."""
+        events = self.get("events")
+        keep = np.zeros(self.n_trials, dtype=bool) if trials is None else ~trials
+        self.set("events", np.where(keep[:, None], events, 0))
+        return events
+
     def reorder(self, cell_m: float) -> None:
         """Sort each trial's robots into cell order in memory (identity kept in `rid`)."""
         pos = self.world.pos.to_numpy()[: self.n_trials, : self.n_robots]

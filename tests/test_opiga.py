@@ -237,3 +237,12 @@ def test_without_encounters_no_robot_takes_another_robots_bits():
     assert (log["encounters"] == 0).all()
     for gene in ("speed", "reward", "penalty", "threshold"):
         assert log.groupby(["trial", "robot"])[f"gene_{gene}"].nunique().eq(1).all()
+
+
+def test_generation_logs_carry_the_event_flags_raised_in_each_generation(urban_no_mutation):
+    log = urban_no_mutation.generations
+    ev = log["events"].to_numpy()
+    assert ((ev & codes.EV_STRATEGY_END) != 0).mean() > 0.5  # 800-step clock inside 1562
+    assert ((ev & codes.EV_PICKUP) != 0).any()
+    assert ((log["c_g"] > 0) <= ((ev & codes.EV_DROP) != 0)).all()  # collections imply drops
+    assert (((ev & codes.EV_COLLISION) != 0) == (log["e_g"] > 0)).all()

@@ -211,6 +211,9 @@ class OpiGA(Controller):
             x=pos[..., 0].ravel(),
             y=pos[..., 1].ravel(),
             collected=get("collected").ravel(),
+            # EV_* bits raised this generation (kernels/codes.py): pickups, drops,
+            # collisions, encounters, energy exhaustion, strategy ends.
+            events=batch.take_events(trials).ravel(),
         )
         rows = np.repeat(trials, batch.n_robots)
         self._log.append(pd.DataFrame(frame)[rows])
