@@ -540,6 +540,7 @@ def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
         if w.claim[t, o] == w.rid[t, i]:
             w.claim[t, o] = NO_CLAIM
             w.taken_by[t, o] = w.rid[t, i]
+            w.pick_step[t, o] = step
             ti.atomic_sub(w.n_left[t], 1)
             w.pickups[t, i] += 1
             w.carried[t, i] = o

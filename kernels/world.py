@@ -100,6 +100,7 @@ class World:
         self.tseed = ti.field(ti.u32, T)
         self.taken_by = ti.field(i32, (T, objects))  # robot id or -1
         self.claim = ti.field(i32, (T, objects))
+        self.pick_step = ti.field(i32, (T, objects))  # step it was picked up, or -1
         self.drop_step = ti.field(i32, (T, objects))  # step it reached the nest, or -1
         self.n_left = ti.field(i32, T)  # objects not yet taken
         self.marks = ti.field(f32, (T, scaam_cells, scaam_cells))

@@ -39,35 +39,20 @@ def n_frames(n_steps: int, every: int) -> int:
     return math.ceil(n_steps / every) + 1
 
 
-def object_gone_frames(xy: np.ndarray, state: np.ndarray, layout: Layout) -> np.ndarray:
+def object_gone_frames(frame_steps: np.ndarray, picked_step: np.ndarray) -> np.ndarray:
     """First frame at which each object is no longer drawn.
 
-    Pickups make a robot homing (state 2) and only a pickup does, so each change to homing
-    between frames f-1 and f is one pickup, credited to the free object nearest the robot's
-    straight path between its two frame positions; the object is gone from frame f on. Exact
-    with one frame per step; with coarser frames a pick-up-drop-pick-up inside one frame
-    interval is missed and the nearest object can be the wrong one.
+    A frame at step s shows the world after steps 0..s-1, so an object picked up
+    during step p is gone from the first frame with step > p.
 
     Args:
-        xy: (F, R, 2) robot positions per frame, metres.
-        state: (F, R) robot states per frame.
-        layout: the trial's layout.
+        frame_steps: (F,) increasing step of each frame.
+        picked_step: (O,) step each object was picked up, -1 if never.
     Returns:
         (O,) int frame index; F for an object never taken.
     """
-    objects = layout.objects
-    gone = np.full(len(objects), len(xy), dtype=np.int64)
-    for f in range(1, len(xy)):
-        for r in np.flatnonzero((state[f] == 2) & (state[f - 1] != 2)):
-            free = gone == len(xy)
-            if not free.any():
-                break
-            a, b = xy[f - 1, r], xy[f, r]
-            ab = b - a
-            u = np.clip((objects - a) @ ab / max(ab @ ab, 1e-12), 0.0, 1.0)
-            dist = np.linalg.norm(objects - (a + u[:, None] * ab), axis=1)
-            gone[np.argmin(np.where(free, dist, np.inf))] = f
-    return gone
+    gone = np.searchsorted(frame_steps, picked_step, side="right")
+    return np.where(picked_step >= 0, gone, len(frame_steps))
 
 
 def _static_scene(ax, layout: Layout) -> None:
@@ -125,7 +110,8 @@ def render_trial(
     xy = tr[["x", "y"]].to_numpy().reshape(n_f, n_r, 2)
     heading = tr.heading.to_numpy().reshape(n_f, n_r)
     state = tr.state.to_numpy().reshape(n_f, n_r).clip(0, 2)
-    gone = object_gone_frames(xy, state, layout)
+    picked = res.objects[res.objects.trial == 0].sort_values("object")["picked_step"].to_numpy()
+    gone = object_gone_frames(step_of, picked)
     radius = config.robot.radius_m
 
     fig = Figure(figsize=(6.0, 6.6), dpi=100)

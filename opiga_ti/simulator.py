@@ -120,6 +120,8 @@ class SimResult:
         robots: one row per (trial, robot).
         generations: OPI-GA per-robot, per-generation log, else None.
         trace: trial, robot, step, x, y, heading, state every `trace_every` steps, else None.
+        objects: one row per (trial, object): x, y (m), picked_step, dropped_step (-1: never),
+            picked_by (robot id, -1).
         end_state: the controller's learned state per trial (for a follow-on run).
         layouts: the layouts used (one, or one per trial).
         timing: seconds in kernels and on the Python side.
@@ -129,6 +131,7 @@ class SimResult:
     robots: pd.DataFrame
     generations: pd.DataFrame | None
     trace: pd.DataFrame | None
+    objects: pd.DataFrame
     end_state: dict
     layouts: list
     timing: dict = field(default_factory=dict)
@@ -268,6 +271,7 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     world.tseed.from_numpy(seeds)
     world.taken_by.fill(-1)
     world.drop_step.fill(-1)
+    world.pick_step.fill(-1)
     world.reset_claims(cap_t, cap_o)
     world.marks.fill(0.0)
 
@@ -498,6 +502,7 @@ def simulate(
         robots=robots,
         generations=controller.log(),
         trace=_trace_table(frames, batch) if frames else None,
+        objects=_object_table(batch, layouts),
         end_state=controller.export_state(batch),
         layouts=layouts,
         timing={
@@ -584,3 +589,28 @@ def _trace_table(frames, batch: Batch) -> pd.DataFrame:
             "state": np.concatenate([f[3].ravel() for f in frames]).astype(np.int8),
         }
     )
+
+
+def _object_table(batch: Batch, layouts) -> pd.DataFrame:
+    """One row per (trial, object): where it lay and when it was picked up and delivered."""
+    picked = batch.get_trial("pick_step")
+    dropped = batch.get_trial("drop_step")
+    taken_by = batch.get_trial("taken_by")
+    parts = []
+    for t, k in enumerate(batch.layout_index):
+        xy = layouts[k].objects
+        n = len(xy)
+        parts.append(
+            pd.DataFrame(
+                {
+                    "trial": t,
+                    "object": np.arange(n),
+                    "x": xy[:, 0],
+                    "y": xy[:, 1],
+                    "picked_step": picked[t, :n],
+                    "dropped_step": dropped[t, :n],
+                    "picked_by": taken_by[t, :n],
+                }
+            )
+        )
+    return pd.concat(parts, ignore_index=True)

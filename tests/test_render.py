@@ -23,17 +23,18 @@ def test_render_trial_writes_animated_nonblank_gif(tmp_path):
             assert np.asarray(im.convert("RGB"), dtype=float).std() > 0
 
 
-def test_pickup_inference_matches_simulator_with_one_frame_per_step():
-    cfg = TINY.replace(n_robots=10, duration_s=10.0, trace_every=1)
+def test_objects_disappear_at_the_frame_after_their_pickup():
+    cfg = TINY.replace(n_robots=10, duration_s=10.0, trace_every=5)
     res = simulate(cfg)
-    tr = res.trace.sort_values(["step", "robot"])
-    n_f = tr.step.nunique()
-    xy = tr[["x", "y"]].to_numpy().reshape(n_f, cfg.n_robots, 2)
-    state = tr.state.to_numpy().reshape(n_f, cfg.n_robots)
-    gone = object_gone_frames(xy, state, res.layouts[0])
+    steps_ = np.sort(res.trace.step.unique())
+    picked = res.objects.sort_values("object")["picked_step"].to_numpy()
+    gone = object_gone_frames(steps_, picked)
     taken = int(res.trials.objects_taken.iloc[0])
-    assert taken > 0  # the check below must mean something
-    assert (gone < n_f).sum() == taken
+    assert taken > 0  # the checks below must mean something
+    assert (gone < len(steps_)).sum() == taken
+    for g, p in zip(gone, picked, strict=True):
+        if p >= 0:
+            assert steps_[g] > p and (g == 0 or steps_[g - 1] <= p)
 
 
 @pytest.mark.parametrize(

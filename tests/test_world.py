@@ -183,3 +183,17 @@ def test_results_do_not_depend_on_the_thread_count(tmp_path):
         )
         outs.append(json.loads(done.stdout.strip().splitlines()[-1]))
     assert outs[0] == outs[1]
+
+
+def test_the_object_table_agrees_with_the_trial_counts(urban_trace):
+    objects, trials = urban_trace.objects, urban_trace.trials
+    per = objects.groupby("trial")
+    np.testing.assert_array_equal(
+        per["picked_step"].apply(lambda s: (s >= 0).sum()), trials["objects_taken"]
+    )
+    np.testing.assert_array_equal(
+        per["dropped_step"].apply(lambda s: (s >= 0).sum()), trials["collected"]
+    )
+    done = objects[objects["dropped_step"] >= 0]
+    assert (done["dropped_step"] > done["picked_step"]).all()
+    assert ((objects["picked_step"] >= 0) == (objects["picked_by"] >= 0)).all()
