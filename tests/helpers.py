@@ -17,6 +17,22 @@ def body_clearance(layout, trace) -> np.ndarray:
     return distance_to_obstacles(layout, np.asarray(trace["x"]), np.asarray(trace["y"]))
 
 
+def assert_inside_and_out_of_buildings(result, radius: float = 0.0704) -> None:
+    """Every traced robot centre is at least a radius from every wall and building."""
+    layout = result.layouts[0]
+    assert body_clearance(layout, result.trace).min() >= radius - 1e-5
+    for axis in ("x", "y"):
+        assert result.trace[axis].between(radius, layout.side_m - radius).all()
+
+
+def assert_objects_conserved(trials) -> None:
+    """Each object taken once; deliveries are pickups minus what is still carried."""
+    assert (trials["pickups"] == trials["objects_taken"]).all()
+    assert (trials["collected"] == trials["pickups"] - trials["carrying_at_end"]).all()
+    assert (trials["objects_taken"] <= trials["objects"]).all()
+    assert trials["collected"].sum() > 0
+
+
 def ray_to_rectangles(origin, direction, layout, max_dist) -> float:
     """Exact distance along a ray to the arena walls and buildings (slab method), capped."""
     best = max_dist

@@ -12,9 +12,8 @@ from opiga_ti.layouts import LayoutSpec
 from opiga_ti.simulator import prepare
 
 from . import kernel_harness as kh
-from .helpers import body_clearance
+from .helpers import assert_inside_and_out_of_buildings, assert_objects_conserved
 
-RADIUS = 0.0704
 
 
 def test_the_registry_holds_every_algorithm():
@@ -38,20 +37,11 @@ def urban_run(request):
 
 
 def test_every_controller_stays_inside_and_out_of_buildings(urban_run):
-    _, result = urban_run
-    layout = result.layouts[0]
-    assert body_clearance(layout, result.trace).min() >= RADIUS - 1e-5
-    for axis in ("x", "y"):
-        assert result.trace[axis].between(RADIUS, layout.side_m - RADIUS).all()
+    assert_inside_and_out_of_buildings(urban_run[1])
 
 
 def test_every_controller_conserves_objects(urban_run):
-    _, result = urban_run
-    t = result.trials
-    assert (t["pickups"] == t["objects_taken"]).all()
-    assert (t["collected"] == t["pickups"] - t["carrying_at_end"]).all()
-    assert (t["objects_taken"] <= t["objects"]).all()
-    assert t["collected"].sum() > 0
+    assert_objects_conserved(urban_run[1].trials)
 
 
 def test_every_controller_is_deterministic(urban_run):

@@ -12,7 +12,12 @@ from opiga_ti.layouts import LayoutSpec, generate_layout
 from opiga_ti.simulator import CapacityOverflow, prepare
 from opiga_ti.sweep import main as sweep_main
 
-from .helpers import body_clearance, ray_to_rectangles
+from .helpers import (
+    assert_inside_and_out_of_buildings,
+    assert_objects_conserved,
+    body_clearance,
+    ray_to_rectangles,
+)
 
 RADIUS = 0.0704
 
@@ -121,12 +126,8 @@ def test_spatial_runs_keep_the_invariants():
     )
     result = simulate(config)
     assert result.timing["schedule"] == "per_step"
-    layout = result.layouts[0]
-    assert body_clearance(layout, result.trace).min() >= RADIUS - 1e-5
-    t = result.trials
-    assert (t["pickups"] == t["objects_taken"]).all()
-    assert (t["collected"] == t["pickups"] - t["carrying_at_end"]).all()
-    assert t["collected"].sum() > 0
+    assert_inside_and_out_of_buildings(result)
+    assert_objects_conserved(result.trials)
 
 
 def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
