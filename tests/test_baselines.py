@@ -15,7 +15,6 @@ from . import kernel_harness as kh
 from .helpers import assert_inside_and_out_of_buildings, assert_objects_conserved
 
 
-
 def test_the_registry_holds_every_algorithm():
     assert sorted(REGISTRY) == sorted(ALGORITHMS)
     codes = [cls.code for cls in REGISTRY.values()]
