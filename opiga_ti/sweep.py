@@ -229,7 +229,17 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
         tr = result.trace.rename(columns={"trial": "batch_trial"})
         tr = (
             trials[
-                ["batch_trial", "experiment", "phase", "env", "algorithm", "population", "trial"]
+                [
+                    "batch_trial",
+                    "experiment",
+                    "phase",
+                    "env",
+                    "env_seed",
+                    "algorithm",
+                    "population",
+                    "learning_time_s",
+                    "trial",
+                ]
             ]
             .merge(tr, on="batch_trial")
             .drop(columns=["batch_trial"])

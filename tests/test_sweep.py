@@ -82,6 +82,24 @@ def test_a_small_grid_end_to_end_with_its_schema(tmp_path):
         assert key in manifest
     assert manifest["robot_steps"] == int((trials["population"] * 625).sum())
     assert sorted(p.name for p in (exp / "layouts").iterdir()) == ["pl-11.json", "rn-11.json"]
+    trace_run = tmp_path / "traced"
+    args = ["--experiment", "comparison", "--config", cfg, "--trials", "1", "--trace-every", "31"]
+    assert _sweep(*args, "--out", str(trace_run)) == 0
+    trace = pd.read_parquet(trace_run / "comparison" / "trace.parquet")
+    assert {
+        "algorithm",
+        "env",
+        "population",
+        "trial",
+        "robot",
+        "step",
+        "x",
+        "y",
+        "heading",
+        "state",
+    } <= set(trace.columns)
+    assert sorted(trace["step"].unique())[:2] == [0, 31]
+    assert len(trace.groupby(["algorithm", "env", "population", "trial", "robot"])) == 3 * 2 * 7
     # The same command again resumes and changes nothing.
     assert _sweep("--experiment", "comparison", "--config", cfg, "--out", str(out)) == 0
     pd.testing.assert_frame_equal(trials, pd.read_parquet(exp / "trials.parquet"))
