@@ -18,11 +18,15 @@ def fail(message: str):
 
 
 def run_cli(main, argv=None) -> int:
-    """Call main(argv); ConfigError / UsageError / ArchUnavailable -> 'error: ...', exit 2."""
+    """Call main(argv); user errors (bad config, flags, arch, unwritable paths) become one
+    'error: ...' line on stderr and exit 2."""
     try:
         return main(argv)
     except (ConfigError, UsageError, ArchUnavailable, CapacityOverflow) as exc:
         print(f"error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:  # an output folder that cannot be written, a full disk, ...
+        print(f"error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
         return 2
     except KeyboardInterrupt:
         print(

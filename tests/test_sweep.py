@@ -211,6 +211,14 @@ def test_bad_config_files_give_one_line_errors(tmp_path, text, words, capsys):
     assert words in err and err.count("\n") == 1 and "Traceback" not in err, err
 
 
+def test_an_unwritable_output_folder_is_a_one_line_error(tmp_path, capsys):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    assert _sweep("--experiment", "behaviour", "--preset", "quick", "--out", str(blocker)) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: ") and err.count("\n") == 1 and str(blocker) in err
+
+
 def test_a_missing_config_file_and_list(tmp_path, capsys):
     assert _sweep("--config", str(tmp_path / "none.toml")) == 2
     assert "not found" in capsys.readouterr().err
