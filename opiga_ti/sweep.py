@@ -163,6 +163,26 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
     return chunks
 
 
+# Columns that name a trial's grid cell, copied onto its per-robot tables.
+GRID_KEYS = [
+    "experiment",
+    "phase",
+    "env",
+    "env_seed",
+    "algorithm",
+    "population",
+    "learning_time_s",
+    "trial",
+]
+
+
+def _with_grid_keys(trials: pd.DataFrame, table: pd.DataFrame, keys: list) -> pd.DataFrame:
+    """`table` (indexed by the chunk's trial, column `trial`) with the trials' `keys`."""
+    table = table.rename(columns={"trial": "batch_trial"})
+    labelled = trials[["batch_trial", *keys]].merge(table, on="batch_trial")
+    return labelled.drop(columns=["batch_trial"])
+
+
 def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) -> float:
     """Simulate one chunk and write its tables; returns wall seconds."""
     t0 = time.perf_counter()
@@ -210,40 +230,10 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
     trials = trials.rename(columns={"trial_index": "trial"})
     base = out / "chunks" / chunk.name
     if result.generations is not None:
-        gen = result.generations.rename(columns={"trial": "batch_trial"})
-        keep = [
-            "batch_trial",
-            "experiment",
-            "phase",
-            "env",
-            "env_seed",
-            "algorithm",
-            "population",
-            "learning_time_s",
-            "trial",
-            "seed",
-        ]
-        gen = trials[keep].merge(gen, on="batch_trial").drop(columns=["batch_trial"])
+        gen = _with_grid_keys(trials, result.generations, [*GRID_KEYS, "seed"])
         write_parquet(gen, base.with_suffix(".generations.parquet"))
     if result.trace is not None:
-        tr = result.trace.rename(columns={"trial": "batch_trial"})
-        tr = (
-            trials[
-                [
-                    "batch_trial",
-                    "experiment",
-                    "phase",
-                    "env",
-                    "env_seed",
-                    "algorithm",
-                    "population",
-                    "learning_time_s",
-                    "trial",
-                ]
-            ]
-            .merge(tr, on="batch_trial")
-            .drop(columns=["batch_trial"])
-        )
+        tr = _with_grid_keys(trials, result.trace, GRID_KEYS)
         write_parquet(tr, base.with_suffix(".trace.parquet"))
     if any(c.phase != "main" and c.start_from_phase is None for c, _, _ in chunk.cells):
         # A phase others start from: keep its end states (empty for memoryless controllers).
