@@ -9,13 +9,13 @@ size does not recompile.
 Two schedules run the same `@ti.func` physics (kernels/physics.py):
 - `run_fused(s0, s1, ...)`: one launch for many steps, parallel over trials,
   each trial's steps and robots serial inside (CPU, many trials);
-- `step_per_robot(step, ...)`: launches per step, parallel over (trial, robot)
-  (GPU, or one huge population).
+- `run_per_step(s0, s1, ...)`: launches per step and phase, parallel over
+  (trial, robot) (GPU, or one huge population).
 """
 
 from dataclasses import dataclass
 
-from .backend import Field, MatrixField, ti
+from .backend import Field, MatrixField, current_arch, ti
 from .codes import CTRL_SCAAM, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
 from .physics import (
     NO_CLAIM,
@@ -28,6 +28,8 @@ from .physics import (
     _func_sense_trial,
 )
 from .steering import _func_scaam_evaporate
+
+PHASE_UNFILE, PHASE_FILE, PHASE_SENSE_CELLS, PHASE_SENSE_ALL, PHASE_ACT, PHASE_RESOLVE = range(6)
 
 
 @dataclass(frozen=True)
@@ -62,6 +64,7 @@ class World:
         self, trials, robots, objects, layouts, grid, las_cells=1, scaam_cells=1, spatial=None
     ):
         self.capacity = (trials, robots, objects, layouts, grid, las_cells, scaam_cells, spatial)
+        self.robots_outer = current_arch() == "cpu"
         T, N, L, G = trials, robots, layouts, grid  # noqa: N806
         # spatial: None (grid obstacles, all-pairs neighbours) or a SpatialCapacity.
         self.spatial = spatial is not None
@@ -205,38 +208,55 @@ class World:
             _func_scaam_evaporate(self, t, cx, cy)
 
     @ti.kernel
-    def _bin_robots(self, n_trials: ti.i32, n: ti.i32):
-        for t, i in ti.ndrange(n_trials, n):
+    def _phase(
+        self,
+        phase: ti.template(),
+        step: ti.i32,
+        n_trials: ti.i32,
+        n: ti.i32,
+        ctrl: ti.template(),
+        ablate: ti.template(),
+    ):
+        """One phase for every (trial, robot), in parallel.
+
+        CPU: robots outermost (a flattened 2-D range costs an index decode and
+        blocks LLVM's optimisations per element: measured 1.5x slower at 10^5
+        robots); GPU: the flattened range, so many small trials fill the device.
+        """
+        if ti.static(self.robots_outer):
+            for i in range(n):
+                for t in range(n_trials):
+                    self._robot_phase(phase, t, i, step, n, ctrl, ablate)
+        else:
+            for t, i in ti.ndrange(n_trials, n):
+                self._robot_phase(phase, t, i, step, n, ctrl, ablate)
+
+    @ti.func
+    def _robot_phase(
+        self, phase: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti.template()
+    ):
+        if ti.static(phase == PHASE_UNFILE):
             _func_bin_clear(self, t, i)
-
-    @ti.kernel
-    def _file_robots(self, n_trials: ti.i32, n: ti.i32):
-        for t, i in ti.ndrange(n_trials, n):
+        elif ti.static(phase == PHASE_FILE):
             _func_bin_insert(self, t, i)
-
-    @ti.kernel
-    def _sense_cells(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
-        for t, i in ti.ndrange(n_trials, n):
+        elif ti.static(phase == PHASE_SENSE_CELLS):
             _func_sense_cells(self, t, i, step, ctrl)
-
-    @ti.kernel
-    def _sense_all(
-        self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template(), ablate: ti.template()
-    ):
-        for t, i in ti.ndrange(n_trials, n):
+        elif ti.static(phase == PHASE_SENSE_ALL):
             _func_sense(self, t, i, step, n, ctrl, ablate)
-
-    @ti.kernel
-    def _act_all(
-        self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template(), ablate: ti.template()
-    ):
-        for t, i in ti.ndrange(n_trials, n):
+        elif ti.static(phase == PHASE_ACT):
             _func_act(self, t, i, step, ctrl, ablate)
-
-    @ti.kernel
-    def _resolve_all(self, step: ti.i32, n_trials: ti.i32, n: ti.i32, ctrl: ti.template()):
-        for t, i in ti.ndrange(n_trials, n):
+        else:
             _func_resolve(self, t, i, step, ctrl)
+
+    def sense(self, step, n_trials, n, ctrl, ablate=0):
+        """Phase 1 for one step: through the robot cell list (refiled first) in spatial
+        worlds, else over all pairs."""
+        if self.spatial and not ablate:
+            self._phase(PHASE_UNFILE, step, n_trials, n, ctrl, 0)
+            self._phase(PHASE_FILE, step, n_trials, n, ctrl, 0)
+            self._phase(PHASE_SENSE_CELLS, step, n_trials, n, ctrl, 0)
+        else:
+            self._phase(PHASE_SENSE_ALL, step, n_trials, n, ctrl, ablate)
 
     def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
         """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot).
@@ -247,11 +267,6 @@ class World:
         for step in range(s0, s1):
             if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
                 self._evaporate(n_trials)
-            if self.spatial and not ablate:
-                self._bin_robots(n_trials, n)
-                self._file_robots(n_trials, n)
-                self._sense_cells(step, n_trials, n, ctrl)
-            else:
-                self._sense_all(step, n_trials, n, ctrl, ablate)
-            self._act_all(step, n_trials, n, ctrl, ablate)
-            self._resolve_all(step, n_trials, n, ctrl)
+            self.sense(step, n_trials, n, ctrl, ablate)
+            self._phase(PHASE_ACT, step, n_trials, n, ctrl, ablate)
+            self._phase(PHASE_RESOLVE, step, n_trials, n, ctrl, 0)

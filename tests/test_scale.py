@@ -28,13 +28,9 @@ def _sense(config, pos, angle):
     batch.set("pos_prev", pos)
     batch.set("dirv", np.stack([np.cos(angle), np.sin(angle)], axis=-1))
     w = batch.world
+    w.sense(0, batch.n_trials, batch.n_robots, ctrl.code)
     if w.spatial:
-        w._bin_robots(batch.n_trials, batch.n_robots)
-        w._file_robots(batch.n_trials, batch.n_robots)
-        w._sense_cells(0, batch.n_trials, batch.n_robots, ctrl.code)
         assert not w.bin_overflow.to_numpy()[: batch.n_trials].any()
-    else:
-        w._sense_all(0, batch.n_trials, batch.n_robots, ctrl.code, 0)
     return {k: batch.get(k) for k in ("reading", "contact", "encounters", "enc_fit_g", "mate")}
 
 

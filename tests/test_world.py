@@ -95,7 +95,7 @@ def test_ray_distances_match_a_numpy_hand_computation():
     batch.set("pos", pos)
     batch.set("pos_prev", pos)
     batch.set("dirv", dirv)
-    batch.world._sense_all(0, 3, 12, ctrl.code, 0)
+    batch.world.sense(0, 3, 12, ctrl.code)
     got = batch.get("reading")
     checked = 0
     for t in range(3):
