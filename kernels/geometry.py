@@ -134,3 +134,39 @@ def _func_near_block(p, inv, n):
     x0 = bx - 1 if p[0] * inv - bx < 0.5 else bx
     y0 = by - 1 if p[1] * inv - by < 0.5 else by
     return x0, y0
+
+
+@ti.func
+def _func_block_runs(start: ti.template(), row, p, inv, n):
+    """The items of the 2 x 2 bins nearest to p in a bin-sorted array, as two runs
+    (first0, count0, first1, count1). Bins are numbered x * n + y, so the block's
+    two bins of one column are adjacent; start[row, b] is where bin b begins."""
+    x0, y0 = _func_near_block(p, inv, n)
+    y_lo = ti.max(y0, 0)
+    y_hi = ti.min(y0 + 1, n - 1)
+    first0, count0, first1, count1 = 0, 0, 0, 0
+    if x0 >= 0:
+        first0 = start[row, x0 * n + y_lo]
+        count0 = start[row, x0 * n + y_hi + 1] - first0
+    if x0 + 1 < n:
+        first1 = start[row, (x0 + 1) * n + y_lo]
+        count1 = start[row, (x0 + 1) * n + y_hi + 1] - first1
+    return first0, count0, first1, count1
+
+
+@ti.func
+def _func_block3_runs(start: ti.template(), row, p, inv, n):
+    """The items of the 3 x 3 bins around p's bin in a bin-sorted array, as three runs
+    (first, count) per column x - 1, x, x + 1: with bins at least a radius wide they
+    hold every item within that radius of p. Bins are numbered x * n + y."""
+    bx, by = _func_bin(p, inv, n)
+    y_lo = ti.max(by - 1, 0)
+    y_hi = ti.min(by + 1, n - 1)
+    first = ti.Vector([0, 0, 0])
+    count = ti.Vector([0, 0, 0])
+    for a in ti.static(range(3)):
+        x = bx - 1 + a
+        if 0 <= x < n:
+            first[a] = start[row, x * n + y_lo]
+            count[a] = start[row, x * n + y_hi + 1] - first[a]
+    return first, count

@@ -14,6 +14,12 @@ over robots) give the same result:
    obstacle avoidance, motion, drop in the nest.
 3. `_func_resolve`: the robot that won its claim takes the object.
 
+Spatial worlds find neighbours through a cell list rebuilt every step by a
+counting sort (`_func_count`, `_func_column_total`, `_func_column_starts`,
+`_func_scatter`): each robot's position, previous position, fitness and id are
+copied, sorted by cell, into a snapshot that phase 1 reads, so no cell has a
+capacity to overflow and a robot may move while others still sense it.
+
 Fields are indexed [trial, robot]; positions are metres in the arena frame.
 """
 
@@ -61,9 +67,10 @@ from .codes import (
 from .geometry import (
     SQRT_HALF,
     _func_bin,
+    _func_block3_runs,
+    _func_block_runs,
     _func_clearance,
     _func_left,
-    _func_near_block,
     _func_ray_circle,
     _func_right,
     _func_rotate,
@@ -93,26 +100,25 @@ def _func_fitness(w: ti.template(), t, j):
 
 
 @ti.func
-def _func_encounter(w: ti.template(), t, i, j):
-    """Robot i sees robot j's LED: count it and remember j if fitter than all met so far."""
+def _func_encounter(w: ti.template(), t, i, f_j, r_j):
+    """Robot i sees the LED of robot r_j (fitness f_j): count it, and remember r_j if
+    fitter than every robot met so far."""
     w.encounters[t, i] += 1
     w.enc_g[t, i] += 1
     w.events[t, i] |= EV_ENCOUNTER
-    f_i = _func_fitness(w, t, i)
-    f_j = _func_fitness(w, t, j)
-    if f_j > f_i:
+    if f_j > _func_fitness(w, t, i):
         w.enc_fit_g[t, i] += 1
         # Equal fitness: the lower id, so the result does not depend on meeting order.
-        r_j = w.rid[t, j]
         if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
             w.mate[t, i] = r_j
             w.mate_f[t, i] = f_j
 
 
 @ti.func
-def _func_sense_near(w: ti.template(), t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd):
-    """Robot j (centre q, squared distance d2 < (2 r + range)^2) against robot i:
-    its rays, contact and LED encounter. rd: i's (left, front, right) readings so far."""
+def _func_sense_near(w: ti.template(), t, i, step, q, q_prev, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd):
+    """Another robot (centre q, a step ago q_prev; squared distance d2 < (2 r + range)^2)
+    against robot i: i's rays and body gap, and whether i sees its LED come into range
+    (the caller then calls `_func_encounter`). rd: i's (left, front, right) readings so far."""
     radius = w.fp[FP_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     led = w.fp[FP_LED_RANGE]
@@ -123,11 +129,12 @@ def _func_sense_near(w: ti.template(), t, i, j, step, q, d2, o_l, o_f, o_r, d_l,
         rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, radius, srange))
         rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, radius, srange))
         rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, radius, srange))
+    onset = 0
     if w.ip[IP_ENCOUNTERS_ON] == 1 and d2 < led * led:
-        dp = w.pos_prev[t, j] - w.pos_prev[t, i]
+        dp = q_prev - w.pos_prev[t, i]
         if step == 0 or dp.dot(dp) >= led * led:
-            _func_encounter(w, t, i, j)
-    return rd, gap
+            onset = 1
+    return rd, gap, onset
 
 
 @ti.func
@@ -181,64 +188,120 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
         dv = q - p
         d2 = dv.dot(dv)
         if d2 < reach2 and j != i:
-            rd, g = _func_sense_near(w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd)
+            rd, g, onset = _func_sense_near(
+                w,
+                t,
+                i,
+                step,
+                q,
+                w.pos_prev[t, j],
+                d2,
+                o_l,
+                o_f,
+                o_r,
+                d_l,
+                d_f,
+                d_r,
+                rd,
+            )
             gap = ti.min(gap, g)
+            if onset == 1:
+                _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j])
     _func_sense_end(w, t, i, step, rd, gap, ctrl)
 
 
 @ti.func
 def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
-    """Phase 1 for one robot, neighbours from the trial's robot cell list (2 x 2 cells).
+    """Phase 1 for one robot, neighbours from the trial's sorted cell list (2 x 2 cells).
 
     Same result as `_func_sense`: cells are at least twice the interaction
-    reach wide, and every accumulation is order-independent.
+    reach wide, and every accumulation is order-independent. Neighbours are
+    read from the snapshot the cell list took at the step's start, so robots
+    may move (phase 2) while others still sense.
     """
     p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, 0)
     gap = static_gap
     reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
     reach2 = reach * reach
-    n_bins = w.ip[IP_ROBOT_BINS]
-    cap = w.robot_bin.shape[3]
-    inv = w.fp[FP_ROBOT_BIN_INV]
-    x0, y0 = _func_near_block(p, inv, n_bins)
-    for a, b in ti.static(ti.ndrange(2, 2)):
-        nx = x0 + a
-        ny = y0 + b
-        if 0 <= nx < n_bins and 0 <= ny < n_bins:
-            for k in range(ti.min(w.robot_bin_n[t, nx, ny], cap)):
-                j = w.robot_bin[t, nx, ny, k]
-                q = w.pos[t, j]
-                dv = q - p
-                d2 = dv.dot(dv)
-                if d2 < reach2 and j != i:
-                    rd, g = _func_sense_near(
-                        w, t, i, j, step, q, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd
-                    )
-                    gap = ti.min(gap, g)
+    me = w.rid[t, i]
+    f0, c0, f1, c1 = _func_block_runs(
+        w.cell_start, t, p, w.fp[FP_ROBOT_BIN_INV], w.ip[IP_ROBOT_BINS]
+    )
+    # One loop over both runs, and one branch per robot: mispredicted branches, not
+    # arithmetic, are this loop's cost.
+    for k in range(c0 + c1):
+        s = f0 + k if k < c0 else f1 + k - c0
+        q = w.snap_pos[t, s]
+        dv = q - p
+        d2 = dv.dot(dv)
+        if (d2 < reach2) & (w.snap_rid[t, s] != me):
+            rd, g, onset = _func_sense_near(
+                w,
+                t,
+                i,
+                step,
+                q,
+                w.snap_prev[t, s],
+                d2,
+                o_l,
+                o_f,
+                o_r,
+                d_l,
+                d_f,
+                d_r,
+                rd,
+            )
+            gap = ti.min(gap, g)
+            if onset == 1:
+                _func_encounter(w, t, i, w.snap_fit[t, s], w.snap_rid[t, s])
     _func_sense_end(w, t, i, step, rd, gap, ctrl)
 
 
 @ti.func
-def _func_bin_clear(w: ti.template(), t, i):
-    """Empty the cell robot i was last filed in (every robot of a cell writes 0)."""
-    c = w.robot_cell[t, i]
-    if c >= 0:
-        n_bins = w.ip[IP_ROBOT_BINS]
-        w.robot_bin_n[t, c // n_bins, c % n_bins] = 0
+def _func_count(w: ti.template(), t, i):
+    """Cell list, pass 1: robot i's cell, and its count."""
+    n_bins = w.ip[IP_ROBOT_BINS]
+    bx, by = _func_bin(w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], n_bins)
+    c = bx * n_bins + by
+    w.robot_cell[t, i] = c
+    ti.atomic_add(w.cell_count[t, c], 1)
 
 
 @ti.func
-def _func_bin_insert(w: ti.template(), t, i):
-    """File robot i in its cell; a full cell raises the trial's overflow flag."""
+def _func_column_total(w: ti.template(), t, x):
+    """Cell list, pass 2: the robots in column x of cells."""
     n_bins = w.ip[IP_ROBOT_BINS]
-    inv = w.fp[FP_ROBOT_BIN_INV]
-    bx, by = _func_bin(w.pos[t, i], inv, n_bins)
-    k = ti.atomic_add(w.robot_bin_n[t, bx, by], 1)
-    if k < w.robot_bin.shape[3]:
-        w.robot_bin[t, bx, by, k] = i
-    else:
-        w.bin_overflow[t] = 1
-    w.robot_cell[t, i] = bx * n_bins + by
+    total = 0
+    for y in range(n_bins):
+        total += w.cell_count[t, x * n_bins + y]
+    w.column_total[t, x] = total
+
+
+@ti.func
+def _func_column_starts(w: ti.template(), t, x):
+    """Cell list, pass 3: where each cell of column x starts in the sorted snapshot."""
+    n_bins = w.ip[IP_ROBOT_BINS]
+    start = 0
+    for k in range(x):
+        start += w.column_total[t, k]
+    for y in range(n_bins):
+        c = x * n_bins + y
+        w.cell_start[t, c] = start
+        start += w.cell_count[t, c]
+    if x == n_bins - 1:
+        w.cell_start[t, n_bins * n_bins] = start
+
+
+@ti.func
+def _func_scatter(w: ti.template(), t, i):
+    """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness, id)
+    into its cell's range; counts return to zero for the next step."""
+    c = w.robot_cell[t, i]
+    s = w.cell_start[t, c] + ti.atomic_sub(w.cell_count[t, c], 1) - 1
+    w.snap_pos[t, s] = w.pos[t, i]
+    w.snap_prev[t, s] = w.pos_prev[t, i]
+    w.snap_fit[t, s] = _func_fitness(w, t, i)
+    w.snap_rid[t, s] = w.rid[t, i]
 
 
 @ti.func
@@ -287,13 +350,13 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
     d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
     d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
     rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
-    rd, g = _func_sense_near(
+    rd, g, onset = _func_sense_near(
         w,
         t,
         i,
-        j,
         step,
         q,
+        w.pos_prev[t, j],
         d2,
         p + radius * d_l,
         p + radius * d_f,
@@ -307,6 +370,8 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
     w.reading[t, i, 1] = rd[1]
     w.reading[t, i, 2] = rd[2]
     w.gap[t, i] = ti.min(w.gap[t, i], g)
+    if onset == 1:
+        _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j])
 
 
 @ti.func
@@ -378,18 +443,33 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 @ti.func
 def _func_consider_object(
-    w: ti.template(), t, lay, o, p, d_old, state, cam_cos, best_pick, candidate, best_seen, seen
+    w: ti.template(),
+    t,
+    o,
+    q,
+    p,
+    d_old,
+    state,
+    cam_cos,
+    reach2,
+    best_pick,
+    candidate,
+    best_seen,
+    seen,
 ):
-    """Object o as a pickup candidate (nearest within reach) or a camera sighting
-    (nearest in the field of view); ties go to the lower index, whatever the scan order."""
-    if w.taken_by[t, o] < 0:
-        dv = w.obj[lay, o] - p
-        d2 = dv.dot(dv)
-        if d2 < best_pick or (d2 == best_pick and o < candidate):
-            best_pick = d2
-            candidate = o
-        elif state == SEARCHING and (d2 < best_seen or (d2 == best_seen and o < seen)):
-            if dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
+    """Object o (at q) as a pickup candidate (nearest within reach) or a camera sighting
+    (nearest in the field of view); ties go to the lower index, whatever the scan order.
+    reach2: the larger of the squared pickup and camera ranges (m^2)."""
+    dv = q - p
+    d2 = dv.dot(dv)
+    if d2 < reach2:
+        pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
+        view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
+        if (pick | view) & (w.taken_by[t, o] < 0):
+            if pick:
+                best_pick = d2
+                candidate = o
+            elif dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
                 best_seen = d2
                 seen = o
     return best_pick, candidate, best_seen, seen
@@ -422,47 +502,48 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         best_pick = pick2
         seen = -1
         best_seen = cam2
+        reach2 = ti.max(pick2, cam2)
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
                 if ti.static(w.spatial):
-                    n_bins = w.ip[IP_OBJ_BINS]
-                    inv = w.fp[FP_OBJ_BIN_INV]
-                    # Bins are at least twice the camera range wide; positions are
-                    # filed beside the ids, so far objects cost no random reads.
-                    x0, y0 = _func_near_block(p, inv, n_bins)
-                    reach2 = ti.max(cam2, pick2)
-                    for nx, ny in ti.ndrange((x0, x0 + 2), (y0, y0 + 2)):
-                        if 0 <= nx < n_bins and 0 <= ny < n_bins:
-                            for k in range(w.obj_bin_n[lay, nx, ny]):
-                                dv = w.obj_bin_pos[lay, nx, ny, k] - p
-                                if dv.dot(dv) >= reach2:
-                                    continue
-                                o = w.obj_bin[lay, nx, ny, k]
-                                best_pick, candidate, best_seen, seen = _func_consider_object(
-                                    w,
-                                    t,
-                                    lay,
-                                    o,
-                                    p,
-                                    d_old,
-                                    state,
-                                    cam_cos,
-                                    best_pick,
-                                    candidate,
-                                    best_seen,
-                                    seen,
-                                )
+                    # Bins are at least the camera range wide; objects are sorted by bin
+                    # with their positions beside them: three runs of memory.
+                    first, count = _func_block3_runs(
+                        w.obj_start, lay, p, w.fp[FP_OBJ_BIN_INV], w.ip[IP_OBJ_BINS]
+                    )
+                    for k in range(count.sum()):
+                        s = first[0] + k
+                        if k >= count[0] + count[1]:
+                            s = first[2] + k - count[0] - count[1]
+                        elif k >= count[0]:
+                            s = first[1] + k - count[0]
+                        best_pick, candidate, best_seen, seen = _func_consider_object(
+                            w,
+                            t,
+                            w.obj_sorted[lay, s],
+                            w.obj_sorted_pos[lay, s],
+                            p,
+                            d_old,
+                            state,
+                            cam_cos,
+                            reach2,
+                            best_pick,
+                            candidate,
+                            best_seen,
+                            seen,
+                        )
                 else:
                     for o in range(w.n_obj[lay]):
                         best_pick, candidate, best_seen, seen = _func_consider_object(
                             w,
                             t,
-                            lay,
                             o,
+                            w.obj[lay, o],
                             p,
                             d_old,
                             state,
                             cam_cos,
+                            reach2,
                             best_pick,
                             candidate,
                             best_seen,

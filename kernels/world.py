@@ -16,20 +16,30 @@ Two schedules run the same `@ti.func` physics (kernels/physics.py):
 from dataclasses import dataclass
 
 from .backend import Field, MatrixField, current_arch, ti
-from .codes import CTRL_SCAAM, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
+from .codes import CTRL_SCAAM, IP_ROBOT_BINS, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
 from .physics import (
     NO_CLAIM,
     _func_act,
-    _func_bin_clear,
-    _func_bin_insert,
+    _func_column_starts,
+    _func_column_total,
+    _func_count,
     _func_resolve,
+    _func_scatter,
     _func_sense,
     _func_sense_cells,
     _func_sense_trial,
 )
 from .steering import _func_scaam_evaporate
 
-PHASE_UNFILE, PHASE_FILE, PHASE_SENSE_CELLS, PHASE_SENSE_ALL, PHASE_ACT, PHASE_RESOLVE = range(6)
+(
+    PHASE_COUNT,
+    PHASE_SCATTER,
+    PHASE_SENSE_CELLS,
+    PHASE_SENSE_ALL,
+    PHASE_ACT,
+    PHASE_RESOLVE,
+    PHASE_RESOLVE_COUNT,
+) = range(7)
 
 
 @dataclass(frozen=True)
@@ -40,9 +50,7 @@ class SpatialCapacity:
     rect_bins: int = 1
     rect_per_bin: int = 1
     obj_bins: int = 1
-    obj_per_bin: int = 1
     robot_bins: int = 1
-    robot_per_bin: int = 1
     nav: int = 1
 
 
@@ -81,21 +89,28 @@ class World:
         self.clr = ti.field(f32, (L, G, G) if not self.spatial else (1, 1, 1))  # m
         self.nav = ti.field(vec2, (L, sp.nav, sp.nav) if self.spatial else (L, G, G))
         self.has_buildings = ti.field(i32, L)
-        # Spatial worlds: buildings binned for clearance, objects binned for the scan,
-        # robots filed in cells for neighbour search.
+        # Spatial worlds: buildings binned for clearance, objects sorted by bin for the
+        # scan, robots sorted into cells every step for neighbour search (a counting
+        # sort: count, column totals, cell starts, scatter of a snapshot).
         self.rect = ti.field(ti.types.vector(4, f32), (L, sp.rects))  # x0, y0, x1, y1 (m)
         self.rect_bin_n = ti.field(i32, (L, sp.rect_bins, sp.rect_bins))
         self.rect_bin = ti.field(i32, (L, sp.rect_bins, sp.rect_bins, sp.rect_per_bin))
-        self.obj_bin_n = ti.field(i32, (L, sp.obj_bins, sp.obj_bins))
-        self.obj_bin = ti.field(i32, (L, sp.obj_bins, sp.obj_bins, sp.obj_per_bin))
-        self.obj_bin_pos = ti.field(vec2, (L, sp.obj_bins, sp.obj_bins, sp.obj_per_bin))
-        robot_bins = sp.robot_bins if self.spatial else 1
-        self.robot_bin_n = ti.field(i32, (T, robot_bins, robot_bins))
-        self.robot_bin = ti.field(i32, (T, robot_bins, robot_bins, sp.robot_per_bin))
+        n_obj_bins = sp.obj_bins**2 if self.spatial else 0
+        self.obj_start = ti.field(i32, (L, n_obj_bins + 1))  # bin b: [start[b], start[b + 1])
+        self.obj_sorted = ti.field(i32, (L, objects if self.spatial else 1))  # object ids
+        self.obj_sorted_pos = ti.field(vec2, (L, objects if self.spatial else 1))  # m
+        cells = sp.robot_bins**2 if self.spatial else 0
+        slots = N if self.spatial else 1
+        self.cell_count = ti.field(i32, (T, max(cells, 1)))
+        self.column_total = ti.field(i32, (T, sp.robot_bins))
+        self.cell_start = ti.field(i32, (T, cells + 1))
+        self.snap_pos = ti.field(vec2, (T, slots))  # m, sorted by cell
+        self.snap_prev = ti.field(vec2, (T, slots))  # m, a step earlier
+        self.snap_fit = ti.field(f32, (T, slots))  # fitness (OPI-GA)
+        self.snap_rid = ti.field(i32, (T, slots))  # robot id
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
         if self.spatial:
             self.robot_fields.append(self.robot_cell)
-        self.bin_overflow = ti.field(i32, T)
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
 
@@ -235,25 +250,43 @@ class World:
     def _robot_phase(
         self, phase: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti.template()
     ):
-        if ti.static(phase == PHASE_UNFILE):
-            _func_bin_clear(self, t, i)
-        elif ti.static(phase == PHASE_FILE):
-            _func_bin_insert(self, t, i)
+        if ti.static(phase == PHASE_COUNT):
+            _func_count(self, t, i)
+        elif ti.static(phase == PHASE_SCATTER):
+            _func_scatter(self, t, i)
         elif ti.static(phase == PHASE_SENSE_CELLS):
             _func_sense_cells(self, t, i, step, ctrl)
         elif ti.static(phase == PHASE_SENSE_ALL):
             _func_sense(self, t, i, step, n, ctrl, ablate)
         elif ti.static(phase == PHASE_ACT):
             _func_act(self, t, i, step, ctrl, ablate)
-        else:
+        elif ti.static(phase == PHASE_RESOLVE):
             _func_resolve(self, t, i, step, ctrl)
+        else:  # resolve, then count for the next step's cell list
+            _func_resolve(self, t, i, step, ctrl)
+            _func_count(self, t, i)
 
-    def sense(self, step, n_trials, n, ctrl, ablate=0):
-        """Phase 1 for one step: through the robot cell list (refiled first) in spatial
+    @ti.kernel
+    def _cell_starts(self, n_trials: ti.i32):
+        n_bins = self.ip[IP_ROBOT_BINS]
+        for t, x in ti.ndrange(n_trials, n_bins):
+            _func_column_total(self, t, x)
+        for t, x in ti.ndrange(n_trials, n_bins):
+            _func_column_starts(self, t, x)
+
+    def file_robots(self, n_trials, n, ctrl, counted=False):
+        """Sort every robot into the cell list (spatial worlds), with its snapshot.
+        counted: the robots' cells were already counted (by the last resolve phase)."""
+        if not counted:
+            self._phase(PHASE_COUNT, 0, n_trials, n, ctrl, 0)
+        self._cell_starts(n_trials)
+        self._phase(PHASE_SCATTER, 0, n_trials, n, ctrl, 0)
+
+    def sense(self, step, n_trials, n, ctrl, ablate=0, counted=False):
+        """Phase 1 for one step: through the cell list (refiled first) in spatial
         worlds, else over all pairs."""
         if self.spatial and not ablate:
-            self._phase(PHASE_UNFILE, step, n_trials, n, ctrl, 0)
-            self._phase(PHASE_FILE, step, n_trials, n, ctrl, 0)
+            self.file_robots(n_trials, n, ctrl, counted)
             self._phase(PHASE_SENSE_CELLS, step, n_trials, n, ctrl, 0)
         else:
             self._phase(PHASE_SENSE_ALL, step, n_trials, n, ctrl, ablate)
@@ -261,12 +294,18 @@ class World:
     def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
         """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot).
 
-        Spatial worlds find neighbours through the robot cell list (refiled every
-        step); others loop over all pairs.
+        Spatial worlds find neighbours through the robot cell list (rebuilt every
+        step; a step's resolve phase counts the next step's cells); others loop
+        over all pairs.
         """
+        counted = False
         for step in range(s0, s1):
             if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
                 self._evaporate(n_trials)
-            self.sense(step, n_trials, n, ctrl, ablate)
+            self.sense(step, n_trials, n, ctrl, ablate, counted)
             self._phase(PHASE_ACT, step, n_trials, n, ctrl, ablate)
-            self._phase(PHASE_RESOLVE, step, n_trials, n, ctrl, 0)
+            # The segment's last step leaves no counts behind: Python may move robots.
+            counted = self.spatial and not ablate and step + 1 < s1
+            self._phase(
+                PHASE_RESOLVE_COUNT if counted else PHASE_RESOLVE, step, n_trials, n, ctrl, 0
+            )

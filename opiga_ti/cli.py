@@ -6,7 +6,6 @@ import sys
 
 from .errors import ConfigError
 from .kernels import ArchUnavailable
-from .simulator import CapacityOverflow
 
 
 class UsageError(Exception):
@@ -22,7 +21,7 @@ def run_cli(main, argv=None) -> int:
     'error: ...' line on stderr and exit 2."""
     try:
         return main(argv)
-    except (ConfigError, UsageError, ArchUnavailable, CapacityOverflow) as exc:
+    except (ConfigError, UsageError, ArchUnavailable) as exc:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     except OSError as exc:  # an output folder that cannot be written, a full disk, ...

@@ -109,7 +109,6 @@ class SimConfig:
     start: str = "nest"  # "nest": packed around the nest (paper); "spread": over the arena
     spatial: str = "auto"  # "on": binned obstacles and cell-list neighbours; "auto": large runs
     reorder_every: int = 0  # spatial runs: steps between sorting robots into cell order (0: never)
-    cell_capacity: int = 24  # robots per neighbour cell (spatial runs); overflow is an error
     layout: LayoutSpec = field(default_factory=LayoutSpec)
     robot: RobotConfig = field(default_factory=RobotConfig)
     crw: CrwConfig = field(default_factory=CrwConfig)
@@ -176,8 +175,6 @@ def validate(c: SimConfig) -> None:
         raise ConfigError(f"spatial must be 'auto', 'on' or 'off', got {c.spatial!r}")
     if not isinstance(c.reorder_every, int) or c.reorder_every < 0:
         raise ConfigError(f"reorder_every must be an integer >= 0, got {c.reorder_every!r}")
-    if not isinstance(c.cell_capacity, int) or c.cell_capacity < 1:
-        raise ConfigError(f"cell_capacity must be a positive integer, got {c.cell_capacity!r}")
     if not isinstance(c.trace_every, int) or c.trace_every < 0:
         raise ConfigError(f"trace_every must be an integer >= 0, got {c.trace_every!r}")
     r = c.robot

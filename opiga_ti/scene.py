@@ -132,7 +132,7 @@ class Scene:
     def nav_n(self) -> int:
         return max((h.shape[0] for h in self.nav), default=1)
 
-    def spatial_capacity(self, n_trials: int, cell_capacity: int) -> SpatialCapacity | None:
+    def spatial_capacity(self) -> SpatialCapacity | None:
         if not self.spatial:
             return None
         return SpatialCapacity(
@@ -140,9 +140,7 @@ class Scene:
             rect_bins=self.rects.bins,
             rect_per_bin=self.rects.items.shape[-1],
             obj_bins=self.objects.bins,
-            obj_per_bin=self.objects.items.shape[-1],
             robot_bins=self.robot_bins,
-            robot_per_bin=cell_capacity,
             nav=self.nav_n,
         )
 
@@ -187,7 +185,10 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
         nav=nav,
         nav_cell_m=nav_cell,
         rects=rect_index(layouts, BIN_M, CLEAR_CAP_M),
-        objects=object_index(layouts, max(2.0 * config.robot.camera_range_m, 0.5)),
+        objects=object_index(
+            layouts,
+            max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m),
+        ),
         robot_bins=bins,
         robot_cell_m=cell,
     )

@@ -26,10 +26,6 @@ PROGRESS_EVERY = 1024  # steps between progress callbacks
 REPORT_TIMES_S = (10, 30, 60, 150, 300)  # collections are also reported at these times
 
 
-class CapacityOverflow(RuntimeError):
-    """A fixed-capacity buffer filled up; the run's results would be wrong."""
-
-
 def _pow2(n: int, least: int = 1) -> int:
     return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
 
@@ -239,28 +235,21 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         for k, layout in enumerate(layouts):
             rect[k, : len(layout.buildings)] = layout.buildings
         world.rect.from_numpy(rect)
-        for field_n, field_items, index in (
-            (world.rect_bin_n, world.rect_bin, scene.rects),
-            (world.obj_bin_n, world.obj_bin, scene.objects),
-        ):
-            counts = np.zeros(field_n.shape, dtype=np.int32)
-            items = np.zeros(field_items.shape, dtype=np.int32)
-            counts[: len(layouts)] = index.counts
-            items[: len(layouts), ..., : index.items.shape[-1]] = index.items
-            field_n.from_numpy(counts)
-            field_items.from_numpy(items)
-        obj_pos = np.zeros(world.obj_bin_pos.shape + (2,), dtype=np.float32)
-        for k, layout in enumerate(layouts):
-            items = scene.objects.items[k]
-            filled = np.arange(items.shape[-1]) < scene.objects.counts[k][..., None]
-            pos = np.zeros(items.shape + (2,), dtype=np.float32)
-            if len(layout.objects):
-                pos[filled] = layout.objects[items[filled]]
-            obj_pos[k, :, :, : items.shape[-1]] = pos
-        world.obj_bin_pos.from_numpy(obj_pos)
-        world.robot_bin_n.fill(0)
-        world.robot_cell.fill(-1)
-    world.bin_overflow.fill(0)
+        counts = np.zeros(world.rect_bin_n.shape, dtype=np.int32)
+        items = np.zeros(world.rect_bin.shape, dtype=np.int32)
+        counts[: len(layouts)] = scene.rects.counts
+        items[: len(layouts), ..., : scene.rects.items.shape[-1]] = scene.rects.items
+        world.rect_bin_n.from_numpy(counts)
+        world.rect_bin.from_numpy(items)
+        index = scene.objects
+        start = np.zeros(world.obj_start.shape, dtype=np.int32)
+        order = np.zeros(world.obj_sorted.shape, dtype=np.int32)
+        start[: len(layouts)] = index.start
+        order[: len(layouts), : index.order.shape[1]] = index.order
+        world.obj_start.from_numpy(start)
+        world.obj_sorted.from_numpy(order)
+        world.obj_sorted_pos.from_numpy(obj[np.arange(cap_l)[:, None], order])
+        world.cell_count.fill(0)
 
     layout_of = np.zeros(cap_t, dtype=np.int32)
     layout_of[:T] = batch.layout_index
@@ -381,7 +370,7 @@ def prepare(
         scene.grid_capacity,
         controller.las_cells,
         controller.scaam_cells,
-        scene.spatial_capacity(config.n_trials, config.cell_capacity),
+        scene.spatial_capacity(),
     )
     world = get_world(capacity)
     batch = Batch(world, config, seeds)
@@ -475,11 +464,6 @@ def simulate(
             world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, code, scaam_every, ablate)
         kernels.backend.ti.sync()
         kernel_s += time.perf_counter() - t0
-        if world.spatial and world.bin_overflow.to_numpy()[: batch.n_trials].any():
-            raise CapacityOverflow(
-                f"robot cell list overflow before step {s1}: more than {config.cell_capacity} "
-                "robots in one neighbour cell; raise cell_capacity"
-            )
         if progress is not None:
             progress((s1 - s0) * batch.n_trials * batch.n_robots)
         if s1 < n_steps:

@@ -2,8 +2,8 @@
 
 - buildings binned by position: each bin lists the rectangles within `cap_m`
   of it, so an in-kernel clearance query reads one bin and is exact to `cap_m`;
-- objects binned by position (bins at least twice the camera range wide, so a
-  robot scans the 2 x 2 bins nearest to it);
+- objects sorted by bin (bins at least twice the camera range wide, so a
+  robot scans the 2 x 2 bins nearest to it: two runs of the sorted array);
 - the robot cell list's size (cells at least twice the interaction reach wide).
 
 Arrays have a leading layout axis; bins are [ix, iy] over [0, side]^2.
@@ -66,23 +66,32 @@ def rect_index(layouts: list[Layout], bin_m: float, cap_m: float) -> BinnedIndex
     return _fill(lists, len(layouts), bins, bin_m)
 
 
-def object_index(layouts: list[Layout], bin_m: float) -> BinnedIndex:
-    """Objects by the bin of their centre."""
+@dataclass
+class SortedIndex:
+    """Items sorted by bin: bin b = bx * bins + by holds order[start[b]:start[b + 1]].
+
+    start (L, bins^2 + 1) int32, order (L, K) int32 item ids, bin side `bin_m` metres.
+    """
+
+    start: np.ndarray
+    order: np.ndarray
+    bins: int
+    bin_m: float
+
+
+def object_index(layouts: list[Layout], bin_m: float) -> SortedIndex:
+    """Objects sorted by the bin of their centre."""
     side = layouts[0].side_m
     bins = _bins_per_side(side, bin_m)
-    lists = []
-    for layout in layouts:
+    n_max = max(1, max(len(lay.objects) for lay in layouts))
+    start = np.zeros((len(layouts), bins * bins + 1), dtype=np.int32)
+    order = np.zeros((len(layouts), n_max), dtype=np.int32)
+    for k, layout in enumerate(layouts):
         cell = np.clip((layout.objects / bin_m).astype(np.int64), 0, bins - 1)
-        d: dict = {}
-        if len(cell):
-            key = cell[:, 0] * bins + cell[:, 1]
-            order = np.argsort(key, kind="stable")
-            uniq, start = np.unique(key[order], return_index=True)
-            ends = np.append(start[1:], len(order))
-            for u, a, b in zip(uniq, start, ends, strict=True):
-                d[(int(u // bins), int(u % bins))] = order[a:b].tolist()
-        lists.append(d)
-    return _fill(lists, len(layouts), bins, bin_m)
+        key = cell[:, 0] * bins + cell[:, 1]
+        order[k, : len(key)] = np.argsort(key, kind="stable")
+        start[k, 1:] = np.cumsum(np.bincount(key, minlength=bins * bins))
+    return SortedIndex(start, order, bins, bin_m)
 
 
 def robot_cells(side_m: float, reach_m: float, min_cell_m: float = 0.5) -> tuple[int, float]:

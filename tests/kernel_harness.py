@@ -24,7 +24,8 @@ def opiga_clock(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
 
 @ti.kernel
 def encounter(w: ti.template(), i: ti.i32, j: ti.i32):
-    physics._func_encounter(w, 0, i, j)
+    """Robot i of trial 0 sees robot j (by slot)."""
+    physics._func_encounter(w, 0, i, physics._func_fitness(w, 0, j), w.rid[0, j])
 
 
 @ti.kernel

@@ -9,7 +9,7 @@ import pytest
 from opiga_ti import SimConfig, simulate
 from opiga_ti.cli import run_cli
 from opiga_ti.layouts import LayoutSpec, generate_layout
-from opiga_ti.simulator import CapacityOverflow, prepare
+from opiga_ti.simulator import prepare
 from opiga_ti.sweep import main as sweep_main
 
 from .helpers import (
@@ -29,8 +29,6 @@ def _sense(config, pos, angle):
     batch.set("dirv", np.stack([np.cos(angle), np.sin(angle)], axis=-1))
     w = batch.world
     w.sense(0, batch.n_trials, batch.n_robots, ctrl.code)
-    if w.spatial:
-        assert not w.bin_overflow.to_numpy()[: batch.n_trials].any()
     return {k: batch.get(k) for k in ("reading", "contact", "encounters", "enc_fit_g", "mate")}
 
 
@@ -60,19 +58,26 @@ def test_cell_list_encounters_equal_brute_force(n):
     np.testing.assert_allclose(cells["reading"], brute["reading"], atol=1e-6)
 
 
-def test_cell_list_overflow_is_detected_and_reported():
-    config = SimConfig(
+def test_cell_list_has_no_capacity_to_overflow():
+    """A counting sort files any number of robots per cell: 200 robots crowded into
+    one 0.5 m cell's neighbourhood still give the brute-force encounters."""
+    n = 200
+    rng = np.random.default_rng(7)
+    pos = rng.uniform(4.6, 5.4, (1, n, 2))
+    angle = rng.uniform(0, 2 * np.pi, (1, n))
+    base = SimConfig(
         env="rn",
-        algorithm="crw",
-        n_robots=300,
+        algorithm="opiga",
+        n_robots=n,
         n_trials=1,
         duration_s=1.0,
-        spatial="on",
-        cell_capacity=2,
-        layout=LayoutSpec(side_m=10.0),
+        layout=LayoutSpec(side_m=10.0, n_objects=0),
     )
-    with pytest.raises(CapacityOverflow, match="cell list overflow"):
-        simulate(config)
+    brute = _sense(base.replace(spatial="off"), pos, angle)
+    cells = _sense(base.replace(spatial="on"), pos, angle)
+    assert brute["encounters"].min() >= 10
+    for key in ("contact", "encounters", "enc_fit_g", "mate"):
+        np.testing.assert_array_equal(cells[key], brute[key], err_msg=key)
 
 
 @pytest.mark.parametrize("env_seed", [11, 15])
