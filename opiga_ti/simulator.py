@@ -577,24 +577,18 @@ def _trace_table(frames, batch: Batch) -> pd.DataFrame:
 
 def _object_table(batch: Batch, layouts) -> pd.DataFrame:
     """One row per (trial, object): where it lay and when it was picked up and delivered."""
-    picked = batch.get_trial("pick_step")
-    dropped = batch.get_trial("drop_step")
-    taken_by = batch.get_trial("taken_by")
-    parts = []
-    for t, k in enumerate(batch.layout_index):
-        xy = layouts[k].objects
-        n = len(xy)
-        parts.append(
-            pd.DataFrame(
-                {
-                    "trial": t,
-                    "object": np.arange(n),
-                    "x": xy[:, 0],
-                    "y": xy[:, 1],
-                    "picked_step": picked[t, :n],
-                    "dropped_step": dropped[t, :n],
-                    "picked_by": taken_by[t, :n],
-                }
-            )
-        )
-    return pd.concat(parts, ignore_index=True)
+    counts = np.array([len(layouts[k].objects) for k in batch.layout_index], dtype=np.int64)
+    trial = np.repeat(np.arange(batch.n_trials), counts)
+    obj = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
+    xy = np.concatenate([layouts[k].objects for k in batch.layout_index]).reshape(-1, 2)
+    return pd.DataFrame(
+        {
+            "trial": trial,
+            "object": obj,
+            "x": xy[:, 0],
+            "y": xy[:, 1],
+            "picked_step": batch.get_trial("pick_step")[trial, obj],
+            "dropped_step": batch.get_trial("drop_step")[trial, obj],
+            "picked_by": batch.get_trial("taken_by")[trial, obj],
+        }
+    )
