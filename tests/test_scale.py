@@ -1,5 +1,5 @@
 """Spatial worlds: cell-list neighbours equal brute force, binned buildings equal the grid,
-overflow is reported, and the scaling experiment's smallest grid runs."""
+a crowded cell still equals brute force, and the scaling experiment's smallest grid runs."""
 
 import shutil
 
