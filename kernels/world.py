@@ -9,8 +9,8 @@ size does not recompile.
 Two schedules run the same `@ti.func` physics (kernels/physics.py):
 - `run_fused(s0, s1, ...)`: one launch for many steps, parallel over trials,
   each trial's steps and robots serial inside (CPU, many trials);
-- `run_per_step(s0, s1, ...)`: launches per step and phase, parallel over
-  (trial, robot) (GPU, or one huge population).
+- `run_per_step(s0, s1, ...)`: one launch per step whose phases each run in
+  parallel over (trial, robot) (GPU, or one huge population).
 """
 
 from dataclasses import dataclass
@@ -33,13 +33,18 @@ from .steering import _func_scaam_evaporate
 
 (
     PHASE_COUNT,
+    PHASE_COLUMN_TOTALS,
+    PHASE_COLUMN_STARTS,
     PHASE_SCATTER,
     PHASE_SENSE_CELLS,
     PHASE_SENSE_ALL,
     PHASE_ACT,
     PHASE_RESOLVE,
-    PHASE_RESOLVE_COUNT,
-) = range(7)
+) = range(8)
+FILE = (PHASE_COUNT, PHASE_COLUMN_TOTALS, PHASE_COLUMN_STARTS, PHASE_SCATTER)
+CELL_STEP = FILE + (PHASE_SENSE_CELLS, PHASE_ACT, PHASE_RESOLVE)
+ALL_PAIRS_STEP = (PHASE_SENSE_ALL, PHASE_ACT, PHASE_RESOLVE)
+COUNT_FIRST, COUNT_AFTER = 1, 2  # _phases flags
 
 
 @dataclass(frozen=True)
@@ -223,35 +228,54 @@ class World:
             _func_scaam_evaporate(self, t, cx, cy)
 
     @ti.kernel
-    def _phase(
+    def _phases(
         self,
-        phase: ti.template(),
+        phases: ti.template(),
         step: ti.i32,
         n_trials: ti.i32,
         n: ti.i32,
+        flags: ti.i32,
         ctrl: ti.template(),
         ablate: ti.template(),
     ):
-        """One phase for every (trial, robot), in parallel.
+        """The given phases in order, in one launch: each a parallel loop over (trial,
+        robot), or over (trial, cell column) for the cell starts. flags: COUNT_FIRST,
+        COUNT_AFTER (run-time, so one compiled kernel serves every step).
 
         CPU: robots outermost (a flattened 2-D range costs an index decode and
         blocks LLVM's optimisations per element: measured 1.5x slower at 10^5
         robots); GPU: the flattened range, so many small trials fill the device.
         """
-        if ti.static(self.robots_outer):
-            for i in range(n):
-                for t in range(n_trials):
-                    self._robot_phase(phase, t, i, step, n, ctrl, ablate)
-        else:
-            for t, i in ti.ndrange(n_trials, n):
-                self._robot_phase(phase, t, i, step, n, ctrl, ablate)
+        for phase in ti.static(phases):
+            if ti.static(phase in (PHASE_COLUMN_TOTALS, PHASE_COLUMN_STARTS)):
+                for t, x in ti.ndrange(n_trials, self.ip[IP_ROBOT_BINS]):
+                    if ti.static(phase == PHASE_COLUMN_TOTALS):
+                        _func_column_total(self, t, x)
+                    else:
+                        _func_column_starts(self, t, x)
+            elif ti.static(self.robots_outer):
+                for i in range(n):
+                    for t in range(n_trials):
+                        self._robot_phase(phase, t, i, step, n, flags, ctrl, ablate)
+            else:
+                for t, i in ti.ndrange(n_trials, n):
+                    self._robot_phase(phase, t, i, step, n, flags, ctrl, ablate)
 
     @ti.func
     def _robot_phase(
-        self, phase: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti.template()
+        self,
+        phase: ti.template(),
+        t,
+        i,
+        step,
+        n,
+        flags,
+        ctrl: ti.template(),
+        ablate: ti.template(),
     ):
         if ti.static(phase == PHASE_COUNT):
-            _func_count(self, t, i)
+            if flags & COUNT_FIRST:
+                _func_count(self, t, i)
         elif ti.static(phase == PHASE_SCATTER):
             _func_scatter(self, t, i)
         elif ti.static(phase == PHASE_SENSE_CELLS):
@@ -260,52 +284,38 @@ class World:
             _func_sense(self, t, i, step, n, ctrl, ablate)
         elif ti.static(phase == PHASE_ACT):
             _func_act(self, t, i, step, ctrl, ablate)
-        elif ti.static(phase == PHASE_RESOLVE):
+        else:
             _func_resolve(self, t, i, step, ctrl)
-        else:  # resolve, then count for the next step's cell list
-            _func_resolve(self, t, i, step, ctrl)
-            _func_count(self, t, i)
+            if flags & COUNT_AFTER:  # the next step's cell list, while robot i is at hand
+                _func_count(self, t, i)
 
-    @ti.kernel
-    def _cell_starts(self, n_trials: ti.i32):
-        n_bins = self.ip[IP_ROBOT_BINS]
-        for t, x in ti.ndrange(n_trials, n_bins):
-            _func_column_total(self, t, x)
-        for t, x in ti.ndrange(n_trials, n_bins):
-            _func_column_starts(self, t, x)
+    def file_robots(self, n_trials, n, ctrl):
+        """Sort every robot into the cell list (spatial worlds), with its snapshot."""
+        self._phases(FILE, 0, n_trials, n, COUNT_FIRST, ctrl, 0)
 
-    def file_robots(self, n_trials, n, ctrl, counted=False):
-        """Sort every robot into the cell list (spatial worlds), with its snapshot.
-        counted: the robots' cells were already counted (by the last resolve phase)."""
-        if not counted:
-            self._phase(PHASE_COUNT, 0, n_trials, n, ctrl, 0)
-        self._cell_starts(n_trials)
-        self._phase(PHASE_SCATTER, 0, n_trials, n, ctrl, 0)
-
-    def sense(self, step, n_trials, n, ctrl, ablate=0, counted=False):
+    def sense(self, step, n_trials, n, ctrl, ablate=0):
         """Phase 1 for one step: through the cell list (refiled first) in spatial
         worlds, else over all pairs."""
         if self.spatial and not ablate:
-            self.file_robots(n_trials, n, ctrl, counted)
-            self._phase(PHASE_SENSE_CELLS, step, n_trials, n, ctrl, 0)
+            self._phases(FILE + (PHASE_SENSE_CELLS,), step, n_trials, n, COUNT_FIRST, ctrl, 0)
         else:
-            self._phase(PHASE_SENSE_ALL, step, n_trials, n, ctrl, ablate)
+            self._phases((PHASE_SENSE_ALL,), step, n_trials, n, 0, ctrl, ablate)
 
     def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
-        """Steps [s0, s1) launched one phase at a time, parallel over (trial, robot).
+        """Steps [s0, s1), one launch per step, parallel over (trial, robot) within
+        each phase.
 
         Spatial worlds find neighbours through the robot cell list (rebuilt every
-        step; a step's resolve phase counts the next step's cells); others loop
-        over all pairs.
+        step; a step's resolve phase counts the next step's cells, except the
+        segment's last, since Python may move robots between segments); others
+        loop over all pairs.
         """
-        counted = False
+        cells = self.spatial and not ablate
+        phases = CELL_STEP if cells else ALL_PAIRS_STEP
         for step in range(s0, s1):
             if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
                 self._evaporate(n_trials)
-            self.sense(step, n_trials, n, ctrl, ablate, counted)
-            self._phase(PHASE_ACT, step, n_trials, n, ctrl, ablate)
-            # The segment's last step leaves no counts behind: Python may move robots.
-            counted = self.spatial and not ablate and step + 1 < s1
-            self._phase(
-                PHASE_RESOLVE_COUNT if counted else PHASE_RESOLVE, step, n_trials, n, ctrl, 0
-            )
+            flags = 0
+            if cells:
+                flags = (COUNT_FIRST if step == s0 else 0) | (COUNT_AFTER if step + 1 < s1 else 0)
+            self._phases(phases, step, n_trials, n, flags, ctrl, ablate)
