@@ -72,18 +72,58 @@ def _func_cell(w: ti.template(), p):
 def _func_trace_static(w: ti.template(), lay, origin, direction, max_dist):
     """Distance (m) along a unit ray to the first static obstacle, capped at max_dist.
 
-    Sphere tracing on the clearance grid: stops early by at most the grid's
-    conservative margin.
+    Grid worlds: sphere tracing on the clearance grid (stops early by at most the
+    grid's conservative margin). Spatial worlds: exact, against the walls and the
+    rectangles of the origin's bin, which lists every building within FP_CLEAR_CAP
+    of it (so max_dist must not exceed that cap).
     """
-    t = 0.0
-    for _ in range(32):
-        c = _func_clearance(w, lay, origin + t * direction)
-        if c < 1e-3:
-            break
-        t += c
-        if t >= max_dist:
-            break
-    return ti.min(t, max_dist)
+    result = 0.0
+    if ti.static(w.spatial):
+        result = _func_trace_rects(w, lay, origin, direction, max_dist)
+    else:
+        t = 0.0
+        for _ in range(32):
+            c = _func_clearance(w, lay, origin + t * direction)
+            if c < 1e-3:
+                break
+            t += c
+            if t >= max_dist:
+                break
+        result = ti.min(t, max_dist)
+    return result
+
+
+@ti.func
+def _func_trace_rects(w: ti.template(), lay, origin, direction, max_dist):
+    # Slab tests; a zero direction component becomes a tiny one (same side, same result).
+    inv = ti.Vector([0.0, 0.0])
+    for a in ti.static(range(2)):
+        d = direction[a]
+        if ti.abs(d) < 1e-9:
+            d = 1e-9 if d >= 0.0 else -1e-9
+        inv[a] = 1.0 / d
+    side = w.fp[FP_SIDE]
+    # Walls: where the ray leaves the square [0, side]^2.
+    t_out = ti.min(
+        ti.max(-origin[0] * inv[0], (side - origin[0]) * inv[0]),
+        ti.max(-origin[1] * inv[1], (side - origin[1]) * inv[1]),
+    )
+    best = ti.min(ti.max(t_out, 0.0), max_dist)
+    n = w.ip[IP_RECT_BINS] - 1
+    b_inv = w.fp[FP_RECT_BIN_INV]
+    bx = ti.min(ti.max(ti.cast(origin[0] * b_inv, ti.i32), 0), n)
+    by = ti.min(ti.max(ti.cast(origin[1] * b_inv, ti.i32), 0), n)
+    for k in range(w.rect_bin_n[lay, bx, by]):
+        r = w.rect[lay, w.rect_bin[lay, bx, by, k]]
+        tx0 = (r[0] - origin[0]) * inv[0]
+        tx1 = (r[2] - origin[0]) * inv[0]
+        ty0 = (r[1] - origin[1]) * inv[1]
+        ty1 = (r[3] - origin[1]) * inv[1]
+        t_in = ti.max(ti.max(ti.min(tx0, tx1), ti.min(ty0, ty1)), 0.0)
+        t_exit = ti.min(ti.max(tx0, tx1), ti.max(ty0, ty1))
+        if t_in <= t_exit:
+            best = ti.min(best, t_in)
+    return best
 
 
 @ti.func

@@ -376,12 +376,14 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
 
 @ti.func
 def _func_line_of_sight(w: ti.template(), lay, p, q):
-    """True when no static obstacle lies on the segment p -> q."""
-    dv = q - p
-    dist = dv.norm()
+    """True when no static obstacle lies on the segment p -> q (always, between two
+    points of an arena without buildings: the walls bound a convex square)."""
     free = 1
-    if dist > 1e-6:
-        free = 1 if _func_trace_static(w, lay, p, dv / dist, dist) >= dist - 1e-3 else 0
+    if w.has_buildings[lay] == 1:
+        dv = q - p
+        dist = dv.norm()
+        if dist > 1e-6:
+            free = 1 if _func_trace_static(w, lay, p, dv / dist, dist) >= dist - 1e-3 else 0
     return free
 
 

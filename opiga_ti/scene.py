@@ -168,6 +168,12 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
             nav=[h for _, h in grids],
             nav_cell_m=config.grid_cell_m,
         )
+    reach = max(config.robot.camera_range_m, config.robot.sensor_range_m)
+    if reach > CLEAR_CAP_M:
+        raise ConfigError(
+            f"camera and sensor ranges must not exceed {CLEAR_CAP_M} m in spatial worlds "
+            f"(got {reach} m): rays are traced against one bin of buildings"
+        )
     side = layouts[0].side_m
     nav_cell = max(config.grid_cell_m, side / NAV_MAX_CELLS)
     nav = []
