@@ -448,6 +448,7 @@ def _func_consider_object(
     w: ti.template(),
     t,
     o,
+    slot,
     q,
     p,
     d_old,
@@ -459,15 +460,21 @@ def _func_consider_object(
     best_seen,
     seen,
 ):
-    """Object o (at q) as a pickup candidate (nearest within reach) or a camera sighting
-    (nearest in the field of view); ties go to the lower index, whatever the scan order.
+    """Object o (at q; slot: its place in the bin-sorted arrays of spatial worlds) as a
+    pickup candidate (nearest within reach) or a camera sighting (nearest in the field
+    of view); ties go to the lower index, whatever the scan order.
     reach2: the larger of the squared pickup and camera ranges (m^2)."""
     dv = q - p
     d2 = dv.dot(dv)
     if d2 < reach2:
         pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
         view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
-        if (pick | view) & (w.taken_by[t, o] < 0):
+        taken = 0
+        if ti.static(w.spatial):
+            taken = w.taken_sorted[t, slot]  # beside the scan, not a random read by id
+        else:
+            taken = ti.cast(w.taken_by[t, o] >= 0, ti.i32)
+        if (pick | view) & (taken == 0):
             if pick:
                 best_pick = d2
                 candidate = o
@@ -523,6 +530,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                             w,
                             t,
                             w.obj_sorted[lay, s],
+                            s,
                             w.obj_sorted_pos[lay, s],
                             p,
                             d_old,
@@ -540,6 +548,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                             w,
                             t,
                             o,
+                            0,
                             w.obj[lay, o],
                             p,
                             d_old,
@@ -623,6 +632,8 @@ def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
         if w.claim[t, o] == w.rid[t, i]:
             w.claim[t, o] = NO_CLAIM
             w.taken_by[t, o] = w.rid[t, i]
+            if ti.static(w.spatial):
+                w.taken_sorted[t, w.obj_slot[w.layout_of[t], o]] = 1
             w.pick_step[t, o] = step
             ti.atomic_sub(w.n_left[t], 1)
             w.pickups[t, i] += 1

@@ -104,6 +104,8 @@ class World:
         self.obj_start = ti.field(i32, (L, n_obj_bins + 1))  # bin b: [start[b], start[b + 1])
         self.obj_sorted = ti.field(i32, (L, objects if self.spatial else 1))  # object ids
         self.obj_sorted_pos = ti.field(vec2, (L, objects if self.spatial else 1))  # m
+        self.obj_slot = ti.field(i32, (L, objects if self.spatial else 1))  # id -> sorted slot
+        self.taken_sorted = ti.field(i32, (T, objects if self.spatial else 1))  # 1: taken
         cells = sp.robot_bins**2 if self.spatial else 0
         slots = N if self.spatial else 1
         self.cell_count = ti.field(i32, (T, max(cells, 1)))

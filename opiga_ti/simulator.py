@@ -249,6 +249,12 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         world.obj_start.from_numpy(start)
         world.obj_sorted.from_numpy(order)
         world.obj_sorted_pos.from_numpy(obj[np.arange(cap_l)[:, None], order])
+        slot = np.zeros_like(order)
+        for k, layout in enumerate(layouts):
+            n = len(layout.objects)
+            slot[k, order[k, :n]] = np.arange(n)
+        world.obj_slot.from_numpy(slot)
+        world.taken_sorted.fill(0)
         world.cell_count.fill(0)
 
     layout_of = np.zeros(cap_t, dtype=np.int32)
