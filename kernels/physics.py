@@ -259,12 +259,13 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
 
 @ti.func
 def _func_count(w: ti.template(), t, i):
-    """Cell list, pass 1: robot i's cell, and its count."""
+    """Cell list, pass 1: robot i's cell, its count, and i's rank among the robots
+    counted in that cell so far (its place in the cell's range)."""
     n_bins = w.ip[IP_ROBOT_BINS]
     bx, by = _func_bin(w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], n_bins)
     c = bx * n_bins + by
     w.robot_cell[t, i] = c
-    ti.atomic_add(w.cell_count[t, c], 1)
+    w.robot_rank[t, i] = ti.atomic_add(w.cell_count[t, c], 1)
 
 
 @ti.func
@@ -279,7 +280,8 @@ def _func_column_total(w: ti.template(), t, x):
 
 @ti.func
 def _func_column_starts(w: ti.template(), t, x):
-    """Cell list, pass 3: where each cell of column x starts in the sorted snapshot."""
+    """Cell list, pass 3: where each cell of column x starts in the sorted snapshot;
+    the column's counts return to zero for the next step."""
     n_bins = w.ip[IP_ROBOT_BINS]
     start = 0
     for k in range(x):
@@ -288,6 +290,7 @@ def _func_column_starts(w: ti.template(), t, x):
         c = x * n_bins + y
         w.cell_start[t, c] = start
         start += w.cell_count[t, c]
+        w.cell_count[t, c] = 0
     if x == n_bins - 1:
         w.cell_start[t, n_bins * n_bins] = start
 
@@ -295,9 +298,8 @@ def _func_column_starts(w: ti.template(), t, x):
 @ti.func
 def _func_scatter(w: ti.template(), t, i):
     """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness, id)
-    into its cell's range; counts return to zero for the next step."""
-    c = w.robot_cell[t, i]
-    s = w.cell_start[t, c] + ti.atomic_sub(w.cell_count[t, c], 1) - 1
+    into its place in its cell's range."""
+    s = w.cell_start[t, w.robot_cell[t, i]] + w.robot_rank[t, i]
     w.snap_pos[t, s] = w.pos[t, i]
     w.snap_prev[t, s] = w.pos_prev[t, i]
     w.snap_fit[t, s] = _func_fitness(w, t, i)

@@ -115,9 +115,10 @@ class World:
         self.snap_prev = ti.field(vec2, (T, slots))  # m, a step earlier
         self.snap_fit = ti.field(f32, (T, slots))  # fitness (OPI-GA)
         self.snap_rid = ti.field(i32, (T, slots))  # robot id
+        # Per-step scratch, valid from a count to the next scatter (every segment of
+        # steps counts afresh, so a reorder between segments need not permute them).
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
-        if self.spatial:
-            self.robot_fields.append(self.robot_cell)
+        self.robot_rank = ti.field(i32, (T, N) if self.spatial else (1, 1))  # place in cell
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
 
