@@ -1,0 +1,29 @@
+"""The benchmark CLI runs every case and writes records that add up."""
+
+import json
+
+from opiga_ti.bench import main
+from opiga_ti.cli import run_cli
+
+
+def test_bench_quick_writes_every_case(tmp_path, capsys):
+    out = tmp_path / "bench.json"
+    args = ["--trials", "4", "--duration", "2", "--repeat", "1", "--scaling", "2000"]
+    rc = main([*args, "--scaling-steps", "20", "--json", str(out)])
+    assert rc == 0
+    records = json.loads(out.read_text())
+    cases = [r["case"] for r in records]
+    assert cases.count("paper regime") == 5
+    assert sum(c.startswith("without ") for c in cases) == 3
+    scaling = [r for r in records if r["case"] == "scaling"]
+    assert {(r["robots"], r["env"]) for r in scaling} == {(2000, "rn"), (2000, "urban")}
+    for r in records:
+        assert r["robot_steps_per_s"] > 0
+        assert r["robot_steps_per_s"] == r["trials"] * r["robots"] * r["steps"] / r["seconds"]
+    assert all(r["schedule"] == "per_step" and r["bytes_per_robot"] > 0 for r in scaling)
+    assert "scaling: one trial" in capsys.readouterr().out
+
+
+def test_bench_rejects_a_non_positive_count(capsys):
+    assert run_cli(main, ["--repeat", "0"]) == 2
+    assert capsys.readouterr().err.startswith("error: ")
