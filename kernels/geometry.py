@@ -42,10 +42,7 @@ def _func_clearance(w: ti.template(), lay, p):
 def _func_clearance_rects(w: ti.template(), lay, p):
     side = w.fp[FP_SIDE]
     d = ti.min(ti.min(p[0], p[1]), ti.min(side - p[0], side - p[1]))
-    n = w.ip[IP_RECT_BINS] - 1
-    inv = w.fp[FP_RECT_BIN_INV]
-    bx = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n)
-    by = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n)
+    bx, by = _func_bin(p, w.fp[FP_RECT_BIN_INV], w.ip[IP_RECT_BINS])
     for k in range(w.rect_bin_n[lay, bx, by]):
         r = w.rect[lay, w.rect_bin[lay, bx, by, k]]
         dx = ti.max(ti.max(r[0] - p[0], p[0] - r[2]), 0.0)
@@ -60,12 +57,7 @@ def _func_clearance_rects(w: ti.template(), lay, p):
 @ti.func
 def _func_cell(w: ti.template(), p):
     """Obstacle-grid cell (ix, iy) of a point, clamped to the grid."""
-    n = w.ip[IP_GRID_N] - 1
-    inv_h = w.fp[FP_INV_CELL]
-    # Truncation is floor for x >= 0; anything below 0 clamps to cell 0 either way.
-    ix = ti.min(ti.max(ti.cast(p[0] * inv_h, ti.i32), 0), n)
-    iy = ti.min(ti.max(ti.cast(p[1] * inv_h, ti.i32), 0), n)
-    return ix, iy
+    return _func_bin(p, w.fp[FP_INV_CELL], w.ip[IP_GRID_N])
 
 
 @ti.func
@@ -109,10 +101,7 @@ def _func_trace_rects(w: ti.template(), lay, origin, direction, max_dist):
         ti.max(-origin[1] * inv[1], (side - origin[1]) * inv[1]),
     )
     best = ti.min(ti.max(t_out, 0.0), max_dist)
-    n = w.ip[IP_RECT_BINS] - 1
-    b_inv = w.fp[FP_RECT_BIN_INV]
-    bx = ti.min(ti.max(ti.cast(origin[0] * b_inv, ti.i32), 0), n)
-    by = ti.min(ti.max(ti.cast(origin[1] * b_inv, ti.i32), 0), n)
+    bx, by = _func_bin(origin, w.fp[FP_RECT_BIN_INV], w.ip[IP_RECT_BINS])
     for k in range(w.rect_bin_n[lay, bx, by]):
         r = w.rect[lay, w.rect_bin[lay, bx, by, k]]
         tx0 = (r[0] - origin[0]) * inv[0]
@@ -160,7 +149,8 @@ def _func_right(v):
 
 @ti.func
 def _func_bin(p, inv, n):
-    """Bin (bx, by) of point p in a square index of n bins per side, 1 / bin side = inv."""
+    """Bin (bx, by) of point p in a square index of n bins per side, 1 / bin side = inv,
+    clamped to the index (truncation is floor for x >= 0; below 0 clamps to 0 either way)."""
     bx = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n - 1)
     by = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n - 1)
     return bx, by

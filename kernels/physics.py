@@ -115,13 +115,25 @@ def _func_encounter(w: ti.template(), t, i, f_j, r_j):
 
 
 @ti.func
-def _func_sense_near(w: ti.template(), t, i, step, q, q_prev, d2, o_l, o_f, o_r, d_l, d_f, d_r, rd):
+def _func_rays(w: ti.template(), p, d_f):
+    """Origins (on the body surface) and unit directions of the left, front and right
+    proximity rays of a robot at p heading d_f."""
+    radius = w.fp[FP_RADIUS]
+    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
+    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
+    return p + radius * d_l, p + radius * d_f, p + radius * d_r, d_l, d_r
+
+
+@ti.func
+def _func_sense_near(w: ti.template(), t, i, step, p, d_f, q, q_prev, d2, rd):
     """Another robot (centre q, a step ago q_prev; squared distance d2 < (2 r + range)^2)
-    against robot i: i's rays and body gap, and whether i sees its LED come into range
-    (the caller then calls `_func_encounter`). rd: i's (left, front, right) readings so far."""
+    against robot i (at p, heading d_f): i's rays and body gap, and whether i sees its
+    LED come into range (the caller then calls `_func_encounter`). rd: i's (left, front,
+    right) readings so far."""
     radius = w.fp[FP_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     led = w.fp[FP_LED_RANGE]
+    o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
     gap = ti.sqrt(d2) - 2.0 * radius
     # The rays fan out within 45 degrees of the heading: a disc wholly behind the
     # body's front half cannot be hit.
@@ -139,24 +151,21 @@ def _func_sense_near(w: ti.template(), t, i, step, q, q_prev, d2, o_l, o_f, o_r,
 
 @ti.func
 def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
-    """Ray origins (on the body surface), directions and the static-obstacle readings."""
+    """Robot i's position and heading, and its readings of static obstacles: rays and the
+    body's clearance."""
     lay = w.layout_of[t]
     radius = w.fp[FP_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     p = w.pos[t, i]
     d_f = w.dirv[t, i]
-    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
-    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
-    o_l = p + radius * d_l
-    o_f = p + radius * d_f
-    o_r = p + radius * d_r
     rd = ti.Vector([srange, srange, srange])
     static_gap = _func_clearance(w, lay, p) - radius
     if not ti.static(ablate & ABLATE_RAYS) and static_gap < srange:
+        o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
         rd[0] = _func_trace_static(w, lay, o_l, d_l, srange)
         rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
         rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
-    return p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap
+    return p, d_f, rd, static_gap
 
 
 @ti.func
@@ -179,7 +188,7 @@ def _func_sense_end(w: ti.template(), t, i, step, rd, gap, ctrl: ti.template()):
 @ti.func
 def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti.template()):
     """Phase 1 for one robot, with an all-pairs loop over the trial's n robots."""
-    p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, ablate)
+    p, d_f, rd, static_gap = _func_sense_begin(w, t, i, ablate)
     gap = static_gap
     reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
     reach2 = reach * reach
@@ -188,22 +197,7 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
         dv = q - p
         d2 = dv.dot(dv)
         if d2 < reach2 and j != i:
-            rd, g, onset = _func_sense_near(
-                w,
-                t,
-                i,
-                step,
-                q,
-                w.pos_prev[t, j],
-                d2,
-                o_l,
-                o_f,
-                o_r,
-                d_l,
-                d_f,
-                d_r,
-                rd,
-            )
+            rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.pos_prev[t, j], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
                 _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j])
@@ -219,7 +213,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     read from the snapshot the cell list took at the step's start, so robots
     may move (phase 2) while others still sense.
     """
-    p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, 0)
+    p, d_f, rd, static_gap = _func_sense_begin(w, t, i, 0)
     gap = static_gap
     reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
     reach2 = reach * reach
@@ -235,22 +229,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
         dv = q - p
         d2 = dv.dot(dv)
         if (d2 < reach2) & (w.snap_rid[t, s] != me):
-            rd, g, onset = _func_sense_near(
-                w,
-                t,
-                i,
-                step,
-                q,
-                w.snap_prev[t, s],
-                d2,
-                o_l,
-                o_f,
-                o_r,
-                d_l,
-                d_f,
-                d_r,
-                rd,
-            )
+            rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.snap_prev[t, s], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
                 _func_encounter(w, t, i, w.snap_fit[t, s], w.snap_rid[t, s])
@@ -315,7 +294,7 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
     ascending id order (pairs (a, i) with a < i come first, then (i, b)).
     """
     for i in range(n):
-        p, o_l, o_f, o_r, d_l, d_f, d_r, rd, static_gap = _func_sense_begin(w, t, i, ablate)
+        p, d_f, rd, static_gap = _func_sense_begin(w, t, i, ablate)
         w.reading[t, i, 0] = rd[0]
         w.reading[t, i, 1] = rd[1]
         w.reading[t, i, 2] = rd[2]
@@ -347,27 +326,9 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
 @ti.func
 def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
     """`_func_sense_near` for robot i at p against j at q, accumulated into i's fields."""
-    radius = w.fp[FP_RADIUS]
     d_f = w.dirv[t, i]
-    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
-    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
     rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
-    rd, g, onset = _func_sense_near(
-        w,
-        t,
-        i,
-        step,
-        q,
-        w.pos_prev[t, j],
-        d2,
-        p + radius * d_l,
-        p + radius * d_f,
-        p + radius * d_r,
-        d_l,
-        d_f,
-        d_r,
-        rd,
-    )
+    rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.pos_prev[t, j], d2, rd)
     w.reading[t, i, 0] = rd[0]
     w.reading[t, i, 1] = rd[1]
     w.reading[t, i, 2] = rd[2]
@@ -396,10 +357,7 @@ def _func_home_direction(w: ti.template(), lay, p):
     nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
     d = (nest - p).normalized()
     if w.has_buildings[lay] == 1:
-        n = w.ip[IP_NAV_N] - 1
-        inv = w.fp[FP_NAV_CELL_INV]
-        ix = ti.min(ti.max(ti.cast(p[0] * inv, ti.i32), 0), n)
-        iy = ti.min(ti.max(ti.cast(p[1] * inv, ti.i32), 0), n)
+        ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
         d = w.nav[lay, ix, iy]
     return d
 
