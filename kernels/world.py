@@ -292,10 +292,6 @@ class World:
             if flags & COUNT_AFTER:  # the next step's cell list, while robot i is at hand
                 _func_count(self, t, i)
 
-    def file_robots(self, n_trials, n, ctrl):
-        """Sort every robot into the cell list (spatial worlds), with its snapshot."""
-        self._phases(FILE, 0, n_trials, n, COUNT_FIRST, ctrl, 0)
-
     def sense(self, step, n_trials, n, ctrl, ablate=0):
         """Phase 1 for one step: through the cell list (refiled first) in spatial
         worlds, else over all pairs."""
