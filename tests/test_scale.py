@@ -32,6 +32,27 @@ def _sense(config, pos, angle):
     return {k: batch.get(k) for k in ("reading", "contact", "encounters", "enc_fit_g", "mate")}
 
 
+def _sense_brute_and_cells(pos, angle, side):
+    """One sensing phase of OPI-GA robots at pos (T, N, 2), headings angle (T, N), in an
+    empty RN arena of this side: all pairs, then the cell list."""
+    base = SimConfig(
+        env="rn",
+        algorithm="opiga",
+        n_robots=pos.shape[1],
+        n_trials=pos.shape[0],
+        duration_s=1.0,
+        layout=LayoutSpec(side_m=side, n_objects=0),
+    )
+    brute = _sense(base.replace(spatial="off"), pos, angle)
+    cells = _sense(base.replace(spatial="on"), pos, angle)
+    return brute, cells
+
+
+def _assert_same_contacts_and_encounters(cells, brute):
+    for key in ("contact", "encounters", "enc_fit_g", "mate"):
+        np.testing.assert_array_equal(cells[key], brute[key], err_msg=key)
+
+
 @pytest.mark.parametrize("n", [40, 300, 1200])
 def test_cell_list_encounters_equal_brute_force(n):
     side = 10.0
@@ -41,19 +62,9 @@ def test_cell_list_encounters_equal_brute_force(n):
     pos[:, : n // 4] = np.round(pos[:, : n // 4] / cell) * cell  # exactly on cell borders
     pos[:, n // 4 : n // 2, 0] = np.round(pos[:, n // 4 : n // 2, 0] / cell) * cell
     angle = rng.uniform(0, 2 * np.pi, (2, n))
-    base = SimConfig(
-        env="rn",
-        algorithm="opiga",
-        n_robots=n,
-        n_trials=2,
-        duration_s=1.0,
-        layout=LayoutSpec(side_m=side, n_objects=0),
-    )
-    brute = _sense(base.replace(spatial="off"), pos, angle)
-    cells = _sense(base.replace(spatial="on"), pos, angle)
+    brute, cells = _sense_brute_and_cells(pos, angle, side)
     assert brute["encounters"].sum() >= n // 20  # dense enough to matter
-    for key in ("contact", "encounters", "enc_fit_g", "mate"):
-        np.testing.assert_array_equal(cells[key], brute[key], err_msg=key)
+    _assert_same_contacts_and_encounters(cells, brute)
     # Robot rays are exact in both; walls are far, so the readings agree to float rounding.
     np.testing.assert_allclose(cells["reading"], brute["reading"], atol=1e-6)
 
@@ -65,19 +76,9 @@ def test_cell_list_has_no_capacity_to_overflow():
     rng = np.random.default_rng(7)
     pos = rng.uniform(4.6, 5.4, (1, n, 2))
     angle = rng.uniform(0, 2 * np.pi, (1, n))
-    base = SimConfig(
-        env="rn",
-        algorithm="opiga",
-        n_robots=n,
-        n_trials=1,
-        duration_s=1.0,
-        layout=LayoutSpec(side_m=10.0, n_objects=0),
-    )
-    brute = _sense(base.replace(spatial="off"), pos, angle)
-    cells = _sense(base.replace(spatial="on"), pos, angle)
+    brute, cells = _sense_brute_and_cells(pos, angle, 10.0)
     assert brute["encounters"].min() >= 10
-    for key in ("contact", "encounters", "enc_fit_g", "mate"):
-        np.testing.assert_array_equal(cells[key], brute[key], err_msg=key)
+    _assert_same_contacts_and_encounters(cells, brute)
 
 
 @pytest.mark.parametrize("env_seed", [11, 15])
