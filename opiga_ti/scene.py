@@ -18,7 +18,7 @@ from .errors import ConfigError
 from .geometry import clearance_grid, distance_to_obstacles, home_direction_grid
 from .kernels import SpatialCapacity
 from .layouts import Layout
-from .spatial import BinnedIndex, object_index, rect_index, robot_cells
+from .spatial import BinnedIndex, SortedIndex, object_index, rect_index, robot_cells
 
 SPATIAL_FROM_ROBOTS = 256  # auto: spatial scenes from this population ...
 SPATIAL_FROM_SIDE_M = 8.0  # ... or this arena side up
@@ -120,7 +120,7 @@ class Scene:
     nav: list = field(default_factory=list)  # (NG, NG, 2) per layout
     nav_cell_m: float = 1.0
     rects: BinnedIndex | None = None
-    objects: BinnedIndex | None = None
+    objects: SortedIndex | None = None
     robot_bins: int = 1
     robot_cell_m: float = 1.0
 

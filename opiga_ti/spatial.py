@@ -2,8 +2,8 @@
 
 - buildings binned by position: each bin lists the rectangles within `cap_m`
   of it, so an in-kernel clearance query reads one bin and is exact to `cap_m`;
-- objects sorted by bin (bins at least twice the camera range wide, so a
-  robot scans the 2 x 2 bins nearest to it: two runs of the sorted array);
+- objects sorted by bin (bins at least the camera range wide, so a robot
+  scans the 3 x 3 bins around its own: three runs of the sorted array);
 - the robot cell list's size (cells at least twice the interaction reach wide).
 
 Arrays have a leading layout axis; bins are [ix, iy] over [0, side]^2.
