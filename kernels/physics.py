@@ -408,7 +408,6 @@ def _func_consider_object(
     w: ti.template(),
     t,
     o,
-    slot,
     q,
     p,
     d_old,
@@ -420,21 +419,15 @@ def _func_consider_object(
     best_seen,
     seen,
 ):
-    """Object o (at q; slot: its place in the bin-sorted arrays of spatial worlds) as a
-    pickup candidate (nearest within reach) or a camera sighting (nearest in the field
-    of view); ties go to the lower index, whatever the scan order.
+    """Object o (at q) as a pickup candidate (nearest within reach) or a camera sighting
+    (nearest in the field of view); ties go to the lower index, whatever the scan order.
     reach2: the larger of the squared pickup and camera ranges (m^2)."""
     dv = q - p
     d2 = dv.dot(dv)
     if d2 < reach2:
         pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
         view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
-        taken = 0
-        if ti.static(w.spatial):
-            taken = w.taken_sorted[t, slot]  # beside the scan, not a random read by id
-        else:
-            taken = ti.cast(w.taken_by[t, o] >= 0, ti.i32)
-        if (pick | view) & (taken == 0):
+        if (pick | view) & (w.taken_by[t, o] < 0):
             if pick:
                 best_pick = d2
                 candidate = o
@@ -475,23 +468,22 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
                 if ti.static(w.spatial):
-                    # Bins are at least the camera range wide; objects are sorted by bin
-                    # with their positions beside them: three runs of memory.
+                    # Bins are at least the camera range wide and objects are numbered
+                    # in bin order: three runs of memory.
                     first, count = _func_block3_runs(
                         w.obj_start, lay, p, w.fp[FP_OBJ_BIN_INV], w.ip[IP_OBJ_BINS]
                     )
                     for k in range(count.sum()):
-                        s = first[0] + k
+                        o = first[0] + k
                         if k >= count[0] + count[1]:
-                            s = first[2] + k - count[0] - count[1]
+                            o = first[2] + k - count[0] - count[1]
                         elif k >= count[0]:
-                            s = first[1] + k - count[0]
+                            o = first[1] + k - count[0]
                         best_pick, candidate, best_seen, seen = _func_consider_object(
                             w,
                             t,
-                            w.obj_sorted[lay, s],
-                            s,
-                            w.obj_sorted_pos[lay, s],
+                            o,
+                            w.obj[lay, o],
                             p,
                             d_old,
                             state,
@@ -508,7 +500,6 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                             w,
                             t,
                             o,
-                            0,
                             w.obj[lay, o],
                             p,
                             d_old,
@@ -592,8 +583,6 @@ def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
         if w.claim[t, o] == w.rid[t, i]:
             w.claim[t, o] = NO_CLAIM
             w.taken_by[t, o] = w.rid[t, i]
-            if ti.static(w.spatial):
-                w.taken_sorted[t, w.obj_slot[w.layout_of[t], o]] = 1
             w.pick_step[t, o] = step
             ti.atomic_sub(w.n_left[t], 1)
             w.pickups[t, i] += 1

@@ -94,18 +94,16 @@ class World:
         self.clr = ti.field(f32, (L, G, G) if not self.spatial else (1, 1, 1))  # m
         self.nav = ti.field(vec2, (L, sp.nav, sp.nav) if self.spatial else (L, G, G))
         self.has_buildings = ti.field(i32, L)
-        # Spatial worlds: buildings binned for clearance, objects sorted by bin for the
-        # scan, robots sorted into cells every step for neighbour search (a counting
-        # sort: count, column totals, cell starts, scatter of a snapshot).
+        # Spatial worlds: buildings binned for clearance, objects numbered in bin order
+        # (so a robot's scan, its target and the taken flags it reads lie together in
+        # memory; the Python side maps them back to layout order), robots sorted into
+        # cells every step for neighbour search (a counting sort: count, column
+        # totals, cell starts, scatter of a snapshot).
         self.rect = ti.field(ti.types.vector(4, f32), (L, sp.rects))  # x0, y0, x1, y1 (m)
         self.rect_bin_n = ti.field(i32, (L, sp.rect_bins, sp.rect_bins))
         self.rect_bin = ti.field(i32, (L, sp.rect_bins, sp.rect_bins, sp.rect_per_bin))
         n_obj_bins = sp.obj_bins**2 if self.spatial else 0
         self.obj_start = ti.field(i32, (L, n_obj_bins + 1))  # bin b: [start[b], start[b + 1])
-        self.obj_sorted = ti.field(i32, (L, objects if self.spatial else 1))  # object ids
-        self.obj_sorted_pos = ti.field(vec2, (L, objects if self.spatial else 1))  # m
-        self.obj_slot = ti.field(i32, (L, objects if self.spatial else 1))  # id -> sorted slot
-        self.taken_sorted = ti.field(i32, (T, objects if self.spatial else 1))  # 1: taken
         cells = sp.robot_bins**2 if self.spatial else 0
         slots = N if self.spatial else 1
         self.cell_count = ti.field(i32, (T, max(cells, 1)))

@@ -59,6 +59,9 @@ class Batch:
         self.shape = (self.n_trials, self.n_robots)
         self._t = np.arange(self.n_trials)[:, None]
         self.rid = None  # (T, N) robot id in each slot; None: slot k holds robot k
+        # (T, O) layout index of each kernel object (spatial worlds number objects in bin
+        # order); None: kernel object k is the layout's object k.
+        self.object_order = None
 
     def get(self, name: str) -> np.ndarray:
         block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]
@@ -99,6 +102,16 @@ class Batch:
 
     def get_trial(self, name: str) -> np.ndarray:
         return getattr(self.world, name).to_numpy()[: self.n_trials].copy()
+
+    def get_objects(self, name: str) -> np.ndarray:
+        """(T, O) copy of a per-object field (taken_by, pick_step, drop_step) in each
+        layout's object order, whatever order the kernels number objects in."""
+        block = getattr(self.world, name).to_numpy()[: self.n_trials]
+        if self.object_order is None:
+            return block.copy()
+        out = np.empty_like(block)
+        out[self._t, self.object_order] = block
+        return out
 
     def set_trial(self, name: str, values) -> None:
         f = getattr(self.world, name)
@@ -221,7 +234,6 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         has_buildings[k] = int(len(layout.buildings) > 0)
         g = scene.nav[k].shape[0]
         nav[k, :g, :g] = scene.nav[k]
-    world.obj.from_numpy(obj)
     world.n_obj.from_numpy(n_obj)
     world.has_buildings.from_numpy(has_buildings)
     world.nav.from_numpy(nav)
@@ -243,19 +255,15 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         world.rect_bin.from_numpy(items)
         index = scene.objects
         start = np.zeros(world.obj_start.shape, dtype=np.int32)
-        order = np.zeros(world.obj_sorted.shape, dtype=np.int32)
         start[: len(layouts)] = index.start
-        order[: len(layouts), : index.order.shape[1]] = index.order
         world.obj_start.from_numpy(start)
-        world.obj_sorted.from_numpy(order)
-        world.obj_sorted_pos.from_numpy(obj[np.arange(cap_l)[:, None], order])
-        slot = np.zeros_like(order)
+        order = np.tile(np.arange(cap_o), (cap_l, 1))  # kernel object k of layout l: order[l, k]
         for k, layout in enumerate(layouts):
-            n = len(layout.objects)
-            slot[k, order[k, :n]] = np.arange(n)
-        world.obj_slot.from_numpy(slot)
-        world.taken_sorted.fill(0)
+            order[k, : len(layout.objects)] = index.order[k, : len(layout.objects)]
+        obj = obj[np.arange(cap_l)[:, None], order]
+        batch.object_order = order[batch.layout_index]
         world.cell_count.fill(0)
+    world.obj.from_numpy(obj)
 
     layout_of = np.zeros(cap_t, dtype=np.int32)
     layout_of[:T] = batch.layout_index
@@ -527,8 +535,8 @@ def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts)
     per = robots.groupby("trial")[
         ["collected", "pickups", "collisions", "encounters", "carrying"]
     ].sum()
-    taken = batch.get_trial("taken_by")
-    drop_s = (batch.get_trial("drop_step").astype(np.float64) + 1) * config.dt_s
+    taken = batch.get_objects("taken_by")
+    drop_s = (batch.get_objects("drop_step").astype(np.float64) + 1) * config.dt_s
     layout_of = batch.layout_index
     n_obj = np.array([len(layouts[k].objects) for k in layout_of])
     taken_count = np.array([(taken[t, : n_obj[t]] >= 0).sum() for t in range(batch.n_trials)])
@@ -593,8 +601,8 @@ def _object_table(batch: Batch, layouts) -> pd.DataFrame:
             "object": obj,
             "x": xy[:, 0],
             "y": xy[:, 1],
-            "picked_step": batch.get_trial("pick_step")[trial, obj],
-            "dropped_step": batch.get_trial("drop_step")[trial, obj],
-            "picked_by": batch.get_trial("taken_by")[trial, obj],
+            "picked_step": batch.get_objects("pick_step")[trial, obj],
+            "dropped_step": batch.get_objects("drop_step")[trial, obj],
+            "picked_by": batch.get_objects("taken_by")[trial, obj],
         }
     )

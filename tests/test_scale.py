@@ -1,6 +1,7 @@
 """Spatial worlds: cell-list neighbours equal brute force, binned buildings equal the grid,
 a crowded cell still equals brute force, and the scaling experiment's smallest grid runs."""
 
+import dataclasses
 import shutil
 
 import numpy as np
@@ -190,3 +191,34 @@ def test_reordering_robots_in_memory_changes_no_result(algorithm):
         import pandas as pd
 
         pd.testing.assert_frame_equal(sorted_.generations, plain.generations)
+
+
+def test_numbering_objects_in_bin_order_is_invisible():
+    """Spatial worlds renumber objects in bin order inside the kernels; the same layout
+    with its objects listed in another order gives the same run, row for row."""
+    config = SimConfig(
+        env="rn",
+        algorithm="crw",
+        n_robots=200,
+        n_trials=2,
+        duration_s=20.0,
+        spatial="on",
+        start="spread",
+        layout=LayoutSpec(side_m=8.0, n_objects=300),
+    )
+    layout = generate_layout("rn", config.env_seed, config.layout)
+    perm = np.random.default_rng(7).permutation(len(layout.objects))
+    shuffled = dataclasses.replace(
+        layout, objects=layout.objects[perm], cluster_of=layout.cluster_of[perm]
+    )
+    plain = simulate(config, layouts=[layout])
+    other = simulate(config, layouts=[shuffled])
+    assert plain.trials["pickups"].sum() > 50
+    for col in ("collected", "pickups", "collisions", "x", "y"):
+        np.testing.assert_array_equal(plain.robots[col], other.robots[col], err_msg=col)
+    by_object = other.objects.copy()
+    by_object["object"] = perm[by_object["object"].to_numpy()]
+    by_object = by_object.sort_values(["trial", "object"]).reset_index(drop=True)
+    import pandas as pd
+
+    pd.testing.assert_frame_equal(plain.objects, by_object)
