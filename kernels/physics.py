@@ -15,10 +15,11 @@ over robots) give the same result:
 3. `_func_resolve`: the robot that won its claim takes the object.
 
 Spatial worlds find neighbours through a cell list rebuilt every step by a
-counting sort (`_func_count`, `_func_column_total`, `_func_column_starts`,
-`_func_scatter`): each robot's position, previous position, fitness and id are
-copied, sorted by cell, into a snapshot that phase 1 reads, so no cell has a
-capacity to overflow and a robot may move while others still sense it.
+counting sort (`_func_count` and `_func_column_total`, or on CPU
+`_func_count_trial`; then `_func_column_starts`, `_func_scatter`): each
+robot's position, previous position, fitness and id are copied, sorted by
+cell, into a snapshot that phase 1 reads, so no cell has a capacity to
+overflow and a robot may move while others still sense it.
 
 Fields are indexed [trial, robot]; positions are metres in the arena frame.
 """
@@ -245,6 +246,28 @@ def _func_count(w: ti.template(), t, i):
     c = bx * n_bins + by
     w.robot_cell[t, i] = c
     w.robot_rank[t, i] = ti.atomic_add(w.cell_count[t, c], 1)
+
+
+@ti.func
+def _func_count_trial(w: ti.template(), t, n, resolve_step, ctrl: ti.template()):
+    """Cell list, passes 1 and 2 for all n robots of trial t in one serial loop (CPU,
+    where an atomic costs over ten times a plain increment): each robot's cell and rank,
+    the cell counts and the column totals. When resolve_step >= 0, each robot first
+    finishes phase 3 of that step, which saves the CPU a task boundary per step."""
+    n_bins = w.ip[IP_ROBOT_BINS]
+    for x in range(n_bins):
+        w.column_total[t, x] = 0
+    for i in range(n):
+        if resolve_step >= 0:
+            _func_resolve(w, t, i, resolve_step, ctrl)
+        bx, by = _func_bin(w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], n_bins)
+        c = bx * n_bins + by
+        w.robot_cell[t, i] = c
+        rank = w.cell_count[t, c]
+        w.robot_rank[t, i] = rank
+        # Plain stores: `+=` on a field would compile to an atomic.
+        w.cell_count[t, c] = rank + 1
+        w.column_total[t, bx] = w.column_total[t, bx] + 1
 
 
 @ti.func

@@ -23,6 +23,7 @@ from .physics import (
     _func_column_starts,
     _func_column_total,
     _func_count,
+    _func_count_trial,
     _func_resolve,
     _func_scatter,
     _func_sense,
@@ -33,18 +34,21 @@ from .steering import _func_scaam_evaporate
 
 (
     PHASE_COUNT,
+    PHASE_COUNT_TRIAL,
     PHASE_COLUMN_TOTALS,
     PHASE_COLUMN_STARTS,
     PHASE_SCATTER,
     PHASE_SENSE_CELLS,
     PHASE_SENSE_ALL,
     PHASE_ACT,
+    PHASE_SENSE_ACT,
     PHASE_RESOLVE,
-) = range(8)
-FILE = (PHASE_COUNT, PHASE_COLUMN_TOTALS, PHASE_COLUMN_STARTS, PHASE_SCATTER)
-CELL_STEP = FILE + (PHASE_SENSE_CELLS, PHASE_ACT, PHASE_RESOLVE)
+) = range(10)
+# Filing robots into the cell list: on CPU one serial count per trial (atomics cost
+# over ten times a plain increment there), on GPU an atomic count per robot.
+FILE_CPU = (PHASE_COUNT_TRIAL, PHASE_COLUMN_STARTS, PHASE_SCATTER)
+FILE_GPU = (PHASE_COUNT, PHASE_COLUMN_TOTALS, PHASE_COLUMN_STARTS, PHASE_SCATTER)
 ALL_PAIRS_STEP = (PHASE_SENSE_ALL, PHASE_ACT, PHASE_RESOLVE)
-COUNT_FIRST, COUNT_AFTER = 1, 2  # _phases flags
 
 
 @dataclass(frozen=True)
@@ -113,8 +117,8 @@ class World:
         self.snap_prev = ti.field(vec2, (T, slots))  # m, a step earlier
         self.snap_fit = ti.field(f32, (T, slots))  # fitness (OPI-GA)
         self.snap_rid = ti.field(i32, (T, slots))  # robot id
-        # Per-step scratch, valid from a count to the next scatter (every segment of
-        # steps counts afresh, so a reorder between segments need not permute them).
+        # Per-step scratch, valid from a step's count to its scatter (so a reorder
+        # between segments need not permute them).
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
         self.robot_rank = ti.field(i32, (T, N) if self.spatial else (1, 1))  # place in cell
         self.obj = ti.field(vec2, (L, objects))  # m
@@ -235,13 +239,13 @@ class World:
         step: ti.i32,
         n_trials: ti.i32,
         n: ti.i32,
-        flags: ti.i32,
+        resolve_step: ti.i32,
         ctrl: ti.template(),
         ablate: ti.template(),
     ):
         """The given phases in order, in one launch: each a parallel loop over (trial,
-        robot), or over (trial, cell column) for the cell starts. flags: COUNT_FIRST,
-        COUNT_AFTER (run-time, so one compiled kernel serves every step).
+        robot), over (trial, cell column) for the column passes, or over trials for
+        the CPU's serial count (which first resolves step resolve_step if >= 0).
 
         CPU: robots outermost (a flattened 2-D range costs an index decode and
         blocks LLVM's optimisations per element: measured 1.5x slower at 10^5
@@ -254,13 +258,16 @@ class World:
                         _func_column_total(self, t, x)
                     else:
                         _func_column_starts(self, t, x)
+            elif ti.static(phase == PHASE_COUNT_TRIAL):
+                for t in range(n_trials):
+                    _func_count_trial(self, t, n, resolve_step, ctrl)
             elif ti.static(self.robots_outer):
                 for i in range(n):
                     for t in range(n_trials):
-                        self._robot_phase(phase, t, i, step, n, flags, ctrl, ablate)
+                        self._robot_phase(phase, t, i, step, n, ctrl, ablate)
             else:
                 for t, i in ti.ndrange(n_trials, n):
-                    self._robot_phase(phase, t, i, step, n, flags, ctrl, ablate)
+                    self._robot_phase(phase, t, i, step, n, ctrl, ablate)
 
     @ti.func
     def _robot_phase(
@@ -270,13 +277,11 @@ class World:
         i,
         step,
         n,
-        flags,
         ctrl: ti.template(),
         ablate: ti.template(),
     ):
         if ti.static(phase == PHASE_COUNT):
-            if flags & COUNT_FIRST:
-                _func_count(self, t, i)
+            _func_count(self, t, i)
         elif ti.static(phase == PHASE_SCATTER):
             _func_scatter(self, t, i)
         elif ti.static(phase == PHASE_SENSE_CELLS):
@@ -285,34 +290,51 @@ class World:
             _func_sense(self, t, i, step, n, ctrl, ablate)
         elif ti.static(phase == PHASE_ACT):
             _func_act(self, t, i, step, ctrl, ablate)
+        elif ti.static(phase == PHASE_SENSE_ACT):
+            # Legal in one pass: sensing reads other robots only from the snapshot.
+            _func_sense_cells(self, t, i, step, ctrl)
+            _func_act(self, t, i, step, ctrl, ablate)
         else:
             _func_resolve(self, t, i, step, ctrl)
-            if flags & COUNT_AFTER:  # the next step's cell list, while robot i is at hand
-                _func_count(self, t, i)
+
+    def _file(self):
+        return FILE_CPU if self.robots_outer else FILE_GPU
+
+    def _cell_step(self, ctrl):
+        """A spatial step's phases. CPU: sense and act in one pass (not for SCAAM, whose
+        marks one robot writes while sensing and others read while acting), the
+        resolve folded into the next step's count; each task boundary costs a
+        wake-up of the worker threads."""
+        if not self.robots_outer:
+            return FILE_GPU + (PHASE_SENSE_CELLS, PHASE_ACT, PHASE_RESOLVE)
+        if ctrl == CTRL_SCAAM:
+            return FILE_CPU + (PHASE_SENSE_CELLS, PHASE_ACT)
+        return FILE_CPU + (PHASE_SENSE_ACT,)
 
     def sense(self, step, n_trials, n, ctrl, ablate=0):
         """Phase 1 for one step: through the cell list (refiled first) in spatial
         worlds, else over all pairs."""
         if self.spatial and not ablate:
-            self._phases(FILE + (PHASE_SENSE_CELLS,), step, n_trials, n, COUNT_FIRST, ctrl, 0)
+            self._phases(self._file() + (PHASE_SENSE_CELLS,), step, n_trials, n, -1, ctrl, 0)
         else:
-            self._phases((PHASE_SENSE_ALL,), step, n_trials, n, 0, ctrl, ablate)
+            self._phases((PHASE_SENSE_ALL,), step, n_trials, n, -1, ctrl, ablate)
 
     def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
         """Steps [s0, s1), one launch per step, parallel over (trial, robot) within
         each phase.
 
-        Spatial worlds find neighbours through the robot cell list (rebuilt every
-        step; a step's resolve phase counts the next step's cells, except the
-        segment's last, since Python may move robots between segments); others
-        loop over all pairs.
+        Spatial worlds find neighbours through the robot cell list, refiled at
+        the start of every step; others loop over all pairs. On CPU a spatial
+        step's resolve runs at the start of the next step's launch, and after
+        the last step in a launch of its own.
         """
         cells = self.spatial and not ablate
-        phases = CELL_STEP if cells else ALL_PAIRS_STEP
+        phases = self._cell_step(ctrl) if cells else ALL_PAIRS_STEP
+        carry = cells and self.robots_outer  # resolve carried into the next launch
         for step in range(s0, s1):
             if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
                 self._evaporate(n_trials)
-            flags = 0
-            if cells:
-                flags = (COUNT_FIRST if step == s0 else 0) | (COUNT_AFTER if step + 1 < s1 else 0)
-            self._phases(phases, step, n_trials, n, flags, ctrl, ablate)
+            pending = step - 1 if carry and step > s0 else -1
+            self._phases(phases, step, n_trials, n, pending, ctrl, ablate)
+        if carry and s1 > s0:
+            self._phases((PHASE_RESOLVE,), s1 - 1, n_trials, n, -1, ctrl, ablate)
