@@ -84,7 +84,8 @@ FP_RECT_BIN_INV = 30  # 1 / building-bin side (m), spatial worlds
 FP_CLEAR_CAP = 31  # m, spatial clearance is exact up to this distance
 FP_OBJ_BIN_INV = 32  # 1 / object-bin side (m), spatial worlds
 FP_ROBOT_BIN_INV = 33  # 1 / robot-cell side (m), cell lists
-N_FP = 34
+FP_NAV_CELL = 34  # m, homing-grid cell
+N_FP = 35
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration

@@ -46,6 +46,7 @@ from .codes import (
     FP_CONTACT_RELEASE,
     FP_DT,
     FP_LED_RANGE,
+    FP_NAV_CELL,
     FP_NAV_CELL_INV,
     FP_NEST_R,
     FP_NEST_X,
@@ -376,12 +377,21 @@ def _func_line_of_sight(w: ti.template(), lay, p, q):
 @ti.func
 def _func_home_direction(w: ti.template(), lay, p):
     """Unit vector a homing robot follows: straight at the nest without buildings,
-    else the layout's homing grid (opiga_ti.geometry.home_direction_grid)."""
+    else the layout's homing grid (opiga_ti.geometry.home_direction_grid; spatial
+    worlds: its byte codes, opiga_ti.geometry.home_direction_codes)."""
     nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
     d = (nest - p).normalized()
     if w.has_buildings[lay] == 1:
         ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
-        d = w.nav[lay, ix, iy]
+        if ti.static(w.spatial):
+            code = ti.cast(w.nav_code[lay, ix, iy], ti.i32)
+            if code < 8:
+                d = w.home_steps[code]
+            else:
+                h = w.fp[FP_NAV_CELL]
+                d = (nest - ti.Vector([(ix + 0.5) * h, (iy + 0.5) * h])).normalized()
+        else:
+            d = w.nav[lay, ix, iy]
     return d
 
 

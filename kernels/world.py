@@ -96,7 +96,11 @@ class World:
         self.ip = ti.field(i32, N_IP)
 
         self.clr = ti.field(f32, (L, G, G) if not self.spatial else (1, 1, 1))  # m
-        self.nav = ti.field(vec2, (L, sp.nav, sp.nav) if self.spatial else (L, G, G))
+        # Homing: grid worlds a unit vector per cell; spatial worlds a byte per cell,
+        # one of the eight grid steps or straight at the nest (geometry.HOME_STEPS).
+        self.nav = ti.field(vec2, (L, G, G) if not self.spatial else (1, 1, 1))
+        self.nav_code = ti.field(ti.u8, (L, sp.nav, sp.nav) if self.spatial else (1, 1, 1))
+        self.home_steps = ti.field(vec2, 8)
         self.has_buildings = ti.field(i32, L)
         # Spatial worlds: buildings binned for clearance, objects numbered in bin order
         # (so a robot's scan, its target and the taken flags it reads lie together in
@@ -194,7 +198,7 @@ class World:
                     count *= n
                 if isinstance(value, MatrixField):
                     count *= value.n * value.m
-                total += 4 * count  # every field here is 32-bit
+                total += (1 if value.dtype in (ti.u8, ti.i8) else 4) * count
         return total
 
     @ti.kernel

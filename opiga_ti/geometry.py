@@ -105,3 +105,22 @@ def home_direction_grid(
     use_path = ~clear_line & np.isfinite(cost) & np.isfinite(best)
     out = np.where(use_path[..., None], step, direct)
     return out.astype(np.float32)
+
+
+# The eight grid steps a homing path can take, as `home_direction_grid` writes them.
+HOME_STEPS = np.array(
+    [[dx, dy] for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy], dtype=np.float64
+)
+HOME_STEPS = (HOME_STEPS / np.hypot(HOME_STEPS[:, 0], HOME_STEPS[:, 1])[:, None]).astype(np.float32)
+HOME_DIRECT = len(HOME_STEPS)  # code of a cell that points straight at the nest
+
+
+def home_direction_codes(grid: np.ndarray) -> np.ndarray:
+    """(G, G) uint8 codes of a `home_direction_grid`: k < 8 for `HOME_STEPS[k]`,
+    `HOME_DIRECT` where the cell points from its centre straight at the nest (the
+    kernels recompute that vector). One byte a cell instead of eight, so the grid of a
+    500 m arena stays in cache."""
+    codes = np.full(grid.shape[:2], HOME_DIRECT, dtype=np.uint8)
+    for k, step in enumerate(HOME_STEPS):
+        codes[np.all(grid == step, axis=-1)] = k
+    return codes

@@ -15,7 +15,13 @@ import numpy as np
 
 from .config import SimConfig
 from .errors import ConfigError
-from .geometry import clearance_grid, distance_to_obstacles, home_direction_grid
+from .geometry import (
+    HOME_DIRECT,
+    clearance_grid,
+    distance_to_obstacles,
+    home_direction_codes,
+    home_direction_grid,
+)
 from .kernels import SpatialCapacity
 from .layouts import Layout
 from .spatial import BinnedIndex, SortedIndex, object_index, rect_index, robot_cells
@@ -117,7 +123,7 @@ class Scene:
     starts: list  # (N, 2) per layout
     grid_n: int = 1
     clr: list = field(default_factory=list)  # (G, G) per layout (grid scenes)
-    nav: list = field(default_factory=list)  # (NG, NG, 2) per layout
+    nav: list = field(default_factory=list)  # per layout: (NG, NG, 2) grid, or spatial codes
     nav_cell_m: float = 1.0
     rects: BinnedIndex | None = None
     objects: SortedIndex | None = None
@@ -179,9 +185,9 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
     nav = []
     for lay in layouts:
         if len(lay.buildings):
-            nav.append(layout_grids(lay, nav_cell, r)[1])
+            nav.append(home_direction_codes(layout_grids(lay, nav_cell, r)[1]))
         else:
-            nav.append(np.zeros((1, 1, 2), dtype=np.float32))
+            nav.append(np.full((1, 1), HOME_DIRECT, dtype=np.uint8))
     reach = 2 * r + config.robot.sensor_range_m
     bins, cell = robot_cells(side, reach)
     return Scene(

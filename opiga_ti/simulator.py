@@ -15,6 +15,7 @@ from . import kernels
 from .config import SimConfig, steps
 from .controllers import REGISTRY
 from .errors import ConfigError
+from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout, generate_layout
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
@@ -193,6 +194,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
     ip[codes.IP_GRID_N] = scene.grid_n
     ip[codes.IP_NAV_N] = scene.nav_n
     fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
+    fp[codes.FP_NAV_CELL] = scene.nav_cell_m
     fp[codes.FP_CLEAR_CAP] = CLEAR_CAP_M
     if scene.spatial:
         ip[codes.IP_RECT_BINS] = scene.rects.bins
@@ -227,7 +229,10 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     obj = np.zeros((cap_l, cap_o, 2), dtype=np.float32)
     n_obj = np.zeros(cap_l, dtype=np.int32)
     has_buildings = np.zeros(cap_l, dtype=np.int32)
-    nav = np.zeros(world.nav.shape + (2,), dtype=np.float32)
+    if scene.spatial:
+        nav = np.full(world.nav_code.shape, HOME_DIRECT, dtype=np.uint8)
+    else:
+        nav = np.zeros(world.nav.shape + (2,), dtype=np.float32)
     for k, layout in enumerate(layouts):
         obj[k, : len(layout.objects)] = layout.objects
         n_obj[k] = len(layout.objects)
@@ -236,7 +241,8 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         nav[k, :g, :g] = scene.nav[k]
     world.n_obj.from_numpy(n_obj)
     world.has_buildings.from_numpy(has_buildings)
-    world.nav.from_numpy(nav)
+    (world.nav_code if scene.spatial else world.nav).from_numpy(nav)
+    world.home_steps.from_numpy(HOME_STEPS)
     if not scene.spatial:
         clr = np.full(world.clr.shape, -1.0, dtype=np.float32)
         for k, c in enumerate(scene.clr):

@@ -9,7 +9,9 @@ import pytest
 
 from opiga_ti import SimConfig, simulate
 from opiga_ti.cli import run_cli
+from opiga_ti.geometry import HOME_DIRECT, HOME_STEPS, cell_centres, home_direction_codes
 from opiga_ti.layouts import LayoutSpec, generate_layout
+from opiga_ti.scene import layout_grids
 from opiga_ti.simulator import prepare
 from opiga_ti.sweep import main as sweep_main
 
@@ -129,6 +131,7 @@ def test_spatial_runs_keep_the_invariants():
     )
     result = simulate(config)
     assert result.timing["schedule"] == "per_step"
+    assert result.trials["collected"].sum() > 0  # homing through the byte-coded grid works
     assert_inside_and_out_of_buildings(result)
     assert_objects_conserved(result.trials)
 
@@ -222,3 +225,19 @@ def test_numbering_objects_in_bin_order_is_invisible():
     import pandas as pd
 
     pd.testing.assert_frame_equal(plain.objects, by_object)
+
+
+def test_homing_codes_decode_to_the_homing_grid():
+    """Spatial worlds keep the homing grid as a byte per cell: one of eight grid steps
+    or "straight at the nest from the cell centre". Decoded, it is the grid."""
+    spec = LayoutSpec(side_m=9.0, n_objects=10, street_width_m=1.35, nest_clear_m=0.7)
+    layout = generate_layout("urban", 3, spec)
+    cell = 0.05
+    grid = layout_grids(layout, cell, RADIUS)[1]
+    codes = home_direction_codes(grid)
+    x, y, _ = cell_centres(layout.side_m, cell)
+    direct = np.stack([layout.nest_xy[0] - x, layout.nest_xy[1] - y], axis=-1)
+    direct /= np.linalg.norm(direct, axis=-1, keepdims=True)
+    decoded = np.where((codes < HOME_DIRECT)[..., None], HOME_STEPS[np.minimum(codes, 7)], direct)
+    np.testing.assert_allclose(decoded, grid, atol=1e-6)
+    assert (codes == HOME_DIRECT).mean() > 0.2 and (codes < HOME_DIRECT).mean() > 0.05
