@@ -29,7 +29,7 @@ from .config import ALGORITHMS, SimConfig
 from .experiments import scaled_layout
 from .kernels import codes
 from .layouts import LayoutSpec
-from .simulator import _WORLDS, simulate
+from .simulator import simulate
 
 PHASES = {
     "static rays": codes.ABLATE_RAYS,
@@ -63,6 +63,7 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
         "python_share": statistics.median(python) / statistics.median(walls),
         "setup_s": statistics.median(walls) - statistics.median(loops),
         "schedule": result.timing["schedule"],
+        "world_bytes": result.timing["world_bytes"],
         "arch": arch,
     }
 
@@ -80,8 +81,7 @@ def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int) -> dict
         layout=scaled_layout(LayoutSpec(), k),
     )
     rec = time_case(config, arch, repeat)
-    world = next(iter(w for w in _WORLDS.values() if w.capacity[1] >= n and w.spatial))
-    rec.update(case="scaling", bytes_per_robot=world.nbytes() / n)
+    rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n)
     return rec
 
 

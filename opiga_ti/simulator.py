@@ -515,6 +515,7 @@ def simulate(
             "total_s": total_s,
             "robot_steps": batch.n_trials * batch.n_robots * n_steps,
             "schedule": schedule,
+            "world_bytes": batch.world.nbytes(),  # the fields of the world this run used
         },
     )
 
