@@ -1,5 +1,7 @@
 """Spatial worlds: cell-list neighbours equal brute force, binned buildings equal the grid,
-a crowded cell still equals brute force, and the scaling experiment's smallest grid runs."""
+a crowded cell still equals brute force, the GPU schedule equals the CPU's, renumbered
+objects and byte-coded homing are invisible, and the scaling experiment's smallest grid
+runs."""
 
 import dataclasses
 import shutil
@@ -241,3 +243,30 @@ def test_homing_codes_decode_to_the_homing_grid():
     decoded = np.where((codes < HOME_DIRECT)[..., None], HOME_STEPS[np.minimum(codes, 7)], direct)
     np.testing.assert_allclose(decoded, grid, atol=1e-6)
     assert (codes == HOME_DIRECT).mean() > 0.2 and (codes < HOME_DIRECT).mean() > 0.05
+
+
+@pytest.mark.parametrize("algorithm", ["opiga", "scaam"])
+def test_the_gpu_schedule_gives_the_cpu_schedules_results(algorithm, monkeypatch):
+    """The GPU's per-step schedule (atomic count, flattened (trial, robot) ranges, sense,
+    act and resolve as separate tasks), compiled here on the CPU, against the CPU's
+    (serial count, sense and act fused, resolve folded into the next step)."""
+    from opiga_ti.kernels import world as world_module
+
+    from opiga_ti import simulator
+
+    config = SimConfig(
+        env="urban",
+        algorithm=algorithm,
+        n_robots=300,
+        n_trials=2,
+        duration_s=12.0,
+        layout=LayoutSpec(side_m=9.0, n_objects=400, street_width_m=1.35, nest_clear_m=0.7),
+    )
+    cpu = simulate(config)
+    monkeypatch.setattr(simulator, "_WORLDS", {})
+    monkeypatch.setattr(world_module, "current_arch", lambda: "cuda")
+    gpu = simulate(config)
+    assert not next(iter(simulator._WORLDS.values())).robots_outer
+    for col in ("collected", "pickups", "collisions", "encounters", "x", "y"):
+        np.testing.assert_array_equal(gpu.robots[col], cpu.robots[col], err_msg=col)
+    assert cpu.trials["pickups"].sum() > 0 and cpu.trials["encounters"].sum() > 0
