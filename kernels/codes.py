@@ -85,7 +85,8 @@ FP_CLEAR_CAP = 31  # m, spatial clearance is exact up to this distance
 FP_OBJ_BIN_INV = 32  # 1 / object-bin side (m), spatial worlds
 FP_ROBOT_BIN_INV = 33  # 1 / robot-cell side (m), cell lists
 FP_NAV_CELL = 34  # m, homing-grid cell
-N_FP = 35
+FP_CAMERA_SIN = 35  # sin(half field of view)
+N_FP = 36
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration

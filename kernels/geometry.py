@@ -198,21 +198,3 @@ def _func_block_runs(start: ti.template(), row, p, inv, n):
         first1 = start[row, (x0 + 1) * n + y_lo]
         count1 = start[row, (x0 + 1) * n + y_hi + 1] - first1
     return first0, count0, first1, count1
-
-
-@ti.func
-def _func_block3_runs(start: ti.template(), row, p, inv, n):
-    """The items of the 3 x 3 bins around p's bin in a bin-sorted array, as three runs
-    (first, count) per column x - 1, x, x + 1: with bins at least a radius wide they
-    hold every item within that radius of p. Bins are numbered x * n + y."""
-    bx, by = _func_bin(p, inv, n)
-    y_lo = ti.max(by - 1, 0)
-    y_hi = ti.min(by + 1, n - 1)
-    first = ti.Vector([0, 0, 0])
-    count = ti.Vector([0, 0, 0])
-    for a in ti.static(range(3)):
-        x = bx - 1 + a
-        if 0 <= x < n:
-            first[a] = start[row, x * n + y_lo]
-            count[a] = start[row, x * n + y_hi + 1] - first[a]
-    return first, count

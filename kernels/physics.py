@@ -42,6 +42,7 @@ from .codes import (
     FP_AVOID_DIST,
     FP_CAMERA_COS,
     FP_CAMERA_RANGE,
+    FP_CAMERA_SIN,
     FP_COLLISION_DIST,
     FP_CONTACT_RELEASE,
     FP_DT,
@@ -69,7 +70,6 @@ from .codes import (
 from .geometry import (
     SQRT_HALF,
     _func_bin,
-    _func_block3_runs,
     _func_block_runs,
     _func_clearance,
     _func_left,
@@ -471,6 +471,31 @@ def _func_consider_object(
 
 
 @ti.func
+def _func_scan_box(w: ti.template(), p, d, state):
+    """Corners (lo, hi) of a box holding every object a robot at p heading d may pick up
+    (the pickup disc) or, when searching, see (the camera's sector: its apex, both
+    ends of its arc, and the arc's extreme points along the axes it spans), padded by a
+    millimetre against rounding."""
+    pick = w.fp[FP_PICKUP_DIST]
+    lo = p - pick
+    hi = p + pick
+    if state == SEARCHING:
+        r = w.fp[FP_CAMERA_RANGE]
+        c = w.fp[FP_CAMERA_COS]
+        s = w.fp[FP_CAMERA_SIN]
+        for e in ti.static(range(2)):
+            end = p + r * _func_rotate(d, c, s if e == 0 else -s)
+            lo = ti.min(lo, end)
+            hi = ti.max(hi, end)
+        for a in ti.static(range(2)):
+            if d[a] >= c:
+                hi[a] = ti.max(hi[a], p[a] + r)
+            if -d[a] >= c:
+                lo[a] = ti.min(lo[a], p[a] - r)
+    return lo - 1e-3, hi + 1e-3
+
+
+@ti.func
 def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.template()):
     """Phase 2: counters, object scan and claim, steering, avoidance, motion, drop."""
     lay = w.layout_of[t]
@@ -501,32 +526,32 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
                 if ti.static(w.spatial):
-                    # Bins are at least the camera range wide and objects are numbered
-                    # in bin order: three runs of memory.
-                    first, count = _func_block3_runs(
-                        w.obj_start, lay, p, w.fp[FP_OBJ_BIN_INV], w.ip[IP_OBJ_BINS]
-                    )
-                    for k in range(count.sum()):
-                        o = first[0] + k
-                        if k >= count[0] + count[1]:
-                            o = first[2] + k - count[0] - count[1]
-                        elif k >= count[0]:
-                            o = first[1] + k - count[0]
-                        best_pick, candidate, best_seen, seen = _func_consider_object(
-                            w,
-                            t,
-                            o,
-                            w.obj[lay, o],
-                            p,
-                            d_old,
-                            state,
-                            cam_cos,
-                            reach2,
-                            best_pick,
-                            candidate,
-                            best_seen,
-                            seen,
-                        )
+                    # Objects are numbered in bin order: one run of memory per column
+                    # of bins under the box that holds the pickup disc and the view.
+                    lo, hi = _func_scan_box(w, p, d_old, state)
+                    inv = w.fp[FP_OBJ_BIN_INV]
+                    n_bins = w.ip[IP_OBJ_BINS]
+                    x0, y0 = _func_bin(lo, inv, n_bins)
+                    x1, y1 = _func_bin(hi, inv, n_bins)
+                    for x in range(x0, x1 + 1):
+                        for o in range(
+                            w.obj_start[lay, x * n_bins + y0], w.obj_start[lay, x * n_bins + y1 + 1]
+                        ):
+                            best_pick, candidate, best_seen, seen = _func_consider_object(
+                                w,
+                                t,
+                                o,
+                                w.obj[lay, o],
+                                p,
+                                d_old,
+                                state,
+                                cam_cos,
+                                reach2,
+                                best_pick,
+                                candidate,
+                                best_seen,
+                                seen,
+                            )
                 else:
                     for o in range(w.n_obj[lay]):
                         best_pick, candidate, best_seen, seen = _func_consider_object(

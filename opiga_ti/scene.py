@@ -197,9 +197,13 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
         nav=nav,
         nav_cell_m=nav_cell,
         rects=rect_index(layouts, BIN_M, CLEAR_CAP_M),
+        # Half the larger of the camera and pickup ranges: a searching robot's scan box
+        # (pickup disc and view) then spans about 3 x 4 bins, a third of the area of
+        # the 3 x 3 camera-range bins it scanned before.
         objects=object_index(
             layouts,
-            max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m),
+            max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m)
+            / 2,
         ),
         robot_bins=bins,
         robot_cell_m=cell,

@@ -159,6 +159,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
     fp[codes.FP_CONTACT_RELEASE] = r.contact_release_m
     fp[codes.FP_CAMERA_RANGE] = r.camera_range_m
     fp[codes.FP_CAMERA_COS] = math.cos(math.radians(r.camera_half_angle_deg))
+    fp[codes.FP_CAMERA_SIN] = math.sin(math.radians(r.camera_half_angle_deg))
     fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
     fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
     fp[codes.FP_NEST_X], fp[codes.FP_NEST_Y] = layout.nest_xy

@@ -2,8 +2,9 @@
 
 - buildings binned by position: each bin lists the rectangles within `cap_m`
   of it, so an in-kernel clearance query reads one bin and is exact to `cap_m`;
-- objects sorted by bin (bins at least the camera range wide, so a robot
-  scans the 3 x 3 bins around its own: three runs of the sorted array);
+- objects sorted by bin (the kernels number them in this order; a robot scans
+  the bins under a box around its pickup disc and view, one run of the sorted
+  array per column of bins);
 - the robot cell list's size (cells at least twice the interaction reach wide).
 
 Arrays have a leading layout axis; bins are [ix, iy] over [0, side]^2.
