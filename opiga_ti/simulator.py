@@ -134,7 +134,9 @@ class SimResult:
             picked_by (robot id, -1).
         end_state: the controller's learned state per trial (for a follow-on run).
         layouts: the layouts used (one, or one per trial).
-        timing: seconds in kernels and on the Python side.
+        timing: seconds in kernels and on the Python side (kernel_s, python_s,
+            total_s), robot_steps, schedule, and world_bytes (the fields of the world
+            the run used).
     """
 
     trials: pd.DataFrame
