@@ -42,8 +42,9 @@ def _func_clearance(w: ti.template(), lay, p):
 def _func_clearance_rects(w: ti.template(), lay, p):
     side = w.fp[FP_SIDE]
     d = ti.min(ti.min(p[0], p[1]), ti.min(side - p[0], side - p[1]))
-    for k in range(_func_rects_near(w, lay, p)):
-        r = w.rect[lay, _func_rect_near(w, lay, p, k)]
+    bx, by, count = _func_rect_bin(w, lay, p)
+    for k in range(count):
+        r = w.rect[lay, w.rect_bin[lay, bx, by, k]]
         dx = ti.max(ti.max(r[0] - p[0], p[0] - r[2]), 0.0)
         dy = ti.max(ti.max(r[1] - p[1], p[1] - r[3]), 0.0)
         if dx == 0.0 and dy == 0.0:
@@ -54,21 +55,14 @@ def _func_clearance_rects(w: ti.template(), lay, p):
 
 
 @ti.func
-def _func_rects_near(w: ti.template(), lay, p):
-    """How many buildings the rect bin of point p lists (none without buildings, and
-    then no load of the bin)."""
+def _func_rect_bin(w: ti.template(), lay, p):
+    """The rect bin (bx, by) of point p and how many buildings it lists (none, and no
+    load of the bin, in a layout without buildings)."""
+    bx, by = _func_bin(p, w.fp[FP_RECT_BIN_INV], w.ip[IP_RECT_BINS])
     count = 0
     if w.has_buildings[lay] == 1:
-        bx, by = _func_bin(p, w.fp[FP_RECT_BIN_INV], w.ip[IP_RECT_BINS])
         count = w.rect_bin_n[lay, bx, by]
-    return count
-
-
-@ti.func
-def _func_rect_near(w: ti.template(), lay, p, k):
-    """The k-th building (index into w.rect) listed by the rect bin of point p."""
-    bx, by = _func_bin(p, w.fp[FP_RECT_BIN_INV], w.ip[IP_RECT_BINS])
-    return w.rect_bin[lay, bx, by, k]
+    return bx, by, count
 
 
 @ti.func
@@ -118,8 +112,9 @@ def _func_trace_rects(w: ti.template(), lay, origin, direction, max_dist):
         ti.max(-origin[1] * inv[1], (side - origin[1]) * inv[1]),
     )
     best = ti.min(ti.max(t_out, 0.0), max_dist)
-    for k in range(_func_rects_near(w, lay, origin)):
-        r = w.rect[lay, _func_rect_near(w, lay, origin, k)]
+    bx, by, count = _func_rect_bin(w, lay, origin)
+    for k in range(count):
+        r = w.rect[lay, w.rect_bin[lay, bx, by, k]]
         tx0 = (r[0] - origin[0]) * inv[0]
         tx1 = (r[2] - origin[0]) * inv[0]
         ty0 = (r[1] - origin[1]) * inv[1]

@@ -242,11 +242,18 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
 def _func_count(w: ti.template(), t, i):
     """Cell list, pass 1: robot i's cell, its count, and i's rank among the robots
     counted in that cell so far (its place in the cell's range)."""
+    _, c = _func_file_cell(w, t, i)
+    w.robot_rank[t, i] = ti.atomic_add(w.cell_count[t, c], 1)
+
+
+@ti.func
+def _func_file_cell(w: ti.template(), t, i):
+    """Robot i's cell c = bx * bins + by, stored in robot_cell; returns (bx, c)."""
     n_bins = w.ip[IP_ROBOT_BINS]
     bx, by = _func_bin(w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], n_bins)
     c = bx * n_bins + by
     w.robot_cell[t, i] = c
-    w.robot_rank[t, i] = ti.atomic_add(w.cell_count[t, c], 1)
+    return bx, c
 
 
 @ti.func
@@ -261,9 +268,7 @@ def _func_count_trial(w: ti.template(), t, n, resolve_step, ctrl: ti.template())
     for i in range(n):
         if resolve_step >= 0:
             _func_resolve(w, t, i, resolve_step, ctrl)
-        bx, by = _func_bin(w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], n_bins)
-        c = bx * n_bins + by
-        w.robot_cell[t, i] = c
+        bx, c = _func_file_cell(w, t, i)
         rank = w.cell_count[t, c]
         w.robot_rank[t, i] = rank
         # Plain stores: `+=` on a field would compile to an atomic.
@@ -525,35 +530,22 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         reach2 = ti.max(pick2, cam2)
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
+                # Spatial worlds: objects are numbered in bin order, so one run of
+                # memory per column of bins under the box that holds the pickup disc
+                # and the view. Grid worlds: one run, every object.
+                x0, x1, y0, y1, n_bins = 0, 0, 0, 0, 0
                 if ti.static(w.spatial):
-                    # Objects are numbered in bin order: one run of memory per column
-                    # of bins under the box that holds the pickup disc and the view.
                     lo, hi = _func_scan_box(w, p, d_old, state)
                     inv = w.fp[FP_OBJ_BIN_INV]
                     n_bins = w.ip[IP_OBJ_BINS]
                     x0, y0 = _func_bin(lo, inv, n_bins)
                     x1, y1 = _func_bin(hi, inv, n_bins)
-                    for x in range(x0, x1 + 1):
-                        for o in range(
-                            w.obj_start[lay, x * n_bins + y0], w.obj_start[lay, x * n_bins + y1 + 1]
-                        ):
-                            best_pick, candidate, best_seen, seen = _func_consider_object(
-                                w,
-                                t,
-                                o,
-                                w.obj[lay, o],
-                                p,
-                                d_old,
-                                state,
-                                cam_cos,
-                                reach2,
-                                best_pick,
-                                candidate,
-                                best_seen,
-                                seen,
-                            )
-                else:
-                    for o in range(w.n_obj[lay]):
+                for x in range(x0, x1 + 1):
+                    first, last = 0, w.n_obj[lay]
+                    if ti.static(w.spatial):
+                        first = w.obj_start[lay, x * n_bins + y0]
+                        last = w.obj_start[lay, x * n_bins + y1 + 1]
+                    for o in range(first, last):
                         best_pick, candidate, best_seen, seen = _func_consider_object(
                             w,
                             t,

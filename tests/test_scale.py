@@ -25,6 +25,8 @@ from .helpers import (
 )
 
 RADIUS = 0.0704
+# A 9 m Urban arena: large enough for the spatial world, small enough to run in seconds.
+SMALL_CITY = LayoutSpec(side_m=9.0, n_objects=400, street_width_m=1.35, nest_clear_m=0.7)
 
 
 def _sense(config, pos, angle):
@@ -129,7 +131,7 @@ def test_spatial_runs_keep_the_invariants():
         n_trials=1,
         duration_s=60.0,
         trace_every=20,
-        layout=LayoutSpec(side_m=9.0, n_objects=400, street_width_m=1.35, nest_clear_m=0.7),
+        layout=SMALL_CITY,
     )
     result = simulate(config)
     assert result.timing["schedule"] == "per_step"
@@ -260,7 +262,7 @@ def test_the_gpu_schedule_gives_the_cpu_schedules_results(algorithm, monkeypatch
         n_robots=300,
         n_trials=2,
         duration_s=12.0,
-        layout=LayoutSpec(side_m=9.0, n_objects=400, street_width_m=1.35, nest_clear_m=0.7),
+        layout=SMALL_CITY,
     )
     cpu = simulate(config)
     monkeypatch.setattr(simulator, "_WORLDS", {})
