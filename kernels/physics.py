@@ -219,18 +219,21 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     gap = static_gap
     reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
     reach2 = reach * reach
-    me = w.rid[t, i]
     f0, c0, f1, c1 = _func_block_runs(
         w.cell_start, t, p, w.fp[FP_ROBOT_BIN_INV], w.ip[IP_ROBOT_BINS]
     )
-    # One loop over both runs, and one branch per robot: mispredicted branches, not
-    # arithmetic, are this loop's cost.
-    for k in range(c0 + c1):
-        s = f0 + k if k < c0 else f1 + k - c0
+    # The block holds robot i itself, at place `me` of the runs' c0 + c1 slots: the
+    # loop steps over it without a test, and has one branch per robot (mispredicted
+    # branches, not arithmetic, are this loop's cost).
+    s_me = w.robot_slot[t, i]
+    me = s_me - f0 if s_me < f0 + c0 else c0 + s_me - f1
+    for k in range(c0 + c1 - 1):
+        u = k + 1 if k >= me else k
+        s = f0 + u if u < c0 else f1 + u - c0
         q = w.snap_pos[t, s]
         dv = q - p
         d2 = dv.dot(dv)
-        if (d2 < reach2) & (w.snap_rid[t, s] != me):
+        if d2 < reach2:
             rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.snap_prev[t, s], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
@@ -306,8 +309,10 @@ def _func_column_starts(w: ti.template(), t, x):
 @ti.func
 def _func_scatter(w: ti.template(), t, i):
     """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness, id)
-    into its place in its cell's range."""
+    into its place in its cell's range; the place into robot_slot, so that i's own
+    sensing can step over it."""
     s = w.cell_start[t, w.robot_cell[t, i]] + w.robot_rank[t, i]
+    w.robot_slot[t, i] = s
     w.snap_pos[t, s] = w.pos[t, i]
     w.snap_prev[t, s] = w.pos_prev[t, i]
     w.snap_fit[t, s] = _func_fitness(w, t, i)

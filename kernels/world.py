@@ -125,6 +125,7 @@ class World:
         # between segments need not permute them).
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
         self.robot_rank = ti.field(i32, (T, N) if self.spatial else (1, 1))  # place in cell
+        self.robot_slot = ti.field(i32, (T, N) if self.spatial else (1, 1))  # in snapshot
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
 
