@@ -32,6 +32,7 @@ from .codes import (
     ABLATE_PAIRS,
     ABLATE_RAYS,
     APPROACHING,
+    CTRL_OPIGA,
     CTRL_SCAAM,
     EV_COLLISION,
     EV_DROP,
@@ -102,18 +103,20 @@ def _func_fitness(w: ti.template(), t, j):
 
 
 @ti.func
-def _func_encounter(w: ti.template(), t, i, f_j, r_j):
-    """Robot i sees the LED of robot r_j (fitness f_j): count it, and remember r_j if
-    fitter than every robot met so far."""
+def _func_encounter(w: ti.template(), t, i, f_j, r_j, ctrl: ti.template()):
+    """Robot i sees the LED of robot r_j (fitness f_j): count it and, for OPI-GA (the
+    only reader of the per-generation encounter counters), remember r_j if fitter
+    than every robot met so far."""
     w.encounters[t, i] += 1
-    w.enc_g[t, i] += 1
     w.events[t, i] |= EV_ENCOUNTER
-    if f_j > _func_fitness(w, t, i):
-        w.enc_fit_g[t, i] += 1
-        # Equal fitness: the lower id, so the result does not depend on meeting order.
-        if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
-            w.mate[t, i] = r_j
-            w.mate_f[t, i] = f_j
+    if ti.static(ctrl == CTRL_OPIGA):
+        w.enc_g[t, i] += 1
+        if f_j > _func_fitness(w, t, i):
+            w.enc_fit_g[t, i] += 1
+            # Equal fitness: the lower id, so the result does not depend on meeting order.
+            if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
+                w.mate[t, i] = r_j
+                w.mate_f[t, i] = f_j
 
 
 @ti.func
@@ -202,7 +205,7 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
             rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.pos_prev[t, j], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
-                _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j])
+                _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j], ctrl)
     _func_sense_end(w, t, i, step, rd, gap, ctrl)
 
 
@@ -237,7 +240,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
             rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.snap_prev[t, s], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
-                _func_encounter(w, t, i, w.snap_fit[t, s], w.snap_rid[t, s])
+                _func_encounter(w, t, i, w.snap_fit[t, s], w.snap_rid[t, s], ctrl)
     _func_sense_end(w, t, i, step, rd, gap, ctrl)
 
 
@@ -307,15 +310,16 @@ def _func_column_starts(w: ti.template(), t, x):
 
 
 @ti.func
-def _func_scatter(w: ti.template(), t, i):
-    """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness, id)
-    into its place in its cell's range; the place into robot_slot, so that i's own
+def _func_scatter(w: ti.template(), t, i, ctrl: ti.template()):
+    """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness for
+    OPI-GA, id) into its place in its cell's range; the place into robot_slot, so that i's own
     sensing can step over it."""
     s = w.cell_start[t, w.robot_cell[t, i]] + w.robot_rank[t, i]
     w.robot_slot[t, i] = s
     w.snap_pos[t, s] = w.pos[t, i]
     w.snap_prev[t, s] = w.pos_prev[t, i]
-    w.snap_fit[t, s] = _func_fitness(w, t, i)
+    if ti.static(ctrl == CTRL_OPIGA):
+        w.snap_fit[t, s] = _func_fitness(w, t, i)
     w.snap_rid[t, s] = w.rid[t, i]
 
 
@@ -343,8 +347,8 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
             dv = q - p
             d2 = dv.dot(dv)
             if d2 < reach2:
-                _func_sense_pair_into(w, t, a, b, step, p, q, d2)
-                _func_sense_pair_into(w, t, b, a, step, q, p, d2)
+                _func_sense_pair_into(w, t, a, b, step, p, q, d2, ctrl)
+                _func_sense_pair_into(w, t, b, a, step, q, p, d2, ctrl)
     for i in range(n):
         _func_sense_end(
             w,
@@ -358,7 +362,7 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
 
 
 @ti.func
-def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
+def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2, ctrl: ti.template()):
     """`_func_sense_near` for robot i at p against j at q, accumulated into i's fields."""
     d_f = w.dirv[t, i]
     rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
@@ -368,7 +372,7 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2):
     w.reading[t, i, 2] = rd[2]
     w.gap[t, i] = ti.min(w.gap[t, i], g)
     if onset == 1:
-        _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j])
+        _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j], ctrl)
 
 
 @ti.func

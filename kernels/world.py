@@ -288,7 +288,7 @@ class World:
         if ti.static(phase == PHASE_COUNT):
             _func_count(self, t, i)
         elif ti.static(phase == PHASE_SCATTER):
-            _func_scatter(self, t, i)
+            _func_scatter(self, t, i, ctrl)
         elif ti.static(phase == PHASE_SENSE_CELLS):
             _func_sense_cells(self, t, i, step, ctrl)
         elif ti.static(phase == PHASE_SENSE_ALL):

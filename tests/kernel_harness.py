@@ -2,6 +2,7 @@
 
 from opiga_ti.kernels import physics, steering
 from opiga_ti.kernels.backend import ti
+from opiga_ti.kernels.codes import CTRL_OPIGA
 
 
 @ti.kernel
@@ -25,7 +26,7 @@ def opiga_clock(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
 @ti.kernel
 def encounter(w: ti.template(), i: ti.i32, j: ti.i32):
     """Robot i of trial 0 sees robot j (by slot)."""
-    physics._func_encounter(w, 0, i, physics._func_fitness(w, 0, j), w.rid[0, j])
+    physics._func_encounter(w, 0, i, physics._func_fitness(w, 0, j), w.rid[0, j], CTRL_OPIGA)
 
 
 @ti.kernel
