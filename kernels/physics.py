@@ -312,8 +312,8 @@ def _func_column_starts(w: ti.template(), t, x):
 @ti.func
 def _func_scatter(w: ti.template(), t, i, ctrl: ti.template()):
     """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness for
-    OPI-GA, id) into its place in its cell's range; the place into robot_slot, so that i's own
-    sensing can step over it."""
+    OPI-GA, id) into its place in its cell's range, and that place into robot_slot (so
+    that i's own sensing can step over it)."""
     s = w.cell_start[t, w.robot_cell[t, i]] + w.robot_rank[t, i]
     w.robot_slot[t, i] = s
     w.snap_pos[t, s] = w.pos[t, i]

@@ -121,7 +121,7 @@ class World:
         self.snap_prev = ti.field(vec2, (T, slots))  # m, a step earlier
         self.snap_fit = ti.field(f32, (T, slots))  # fitness (OPI-GA)
         self.snap_rid = ti.field(i32, (T, slots))  # robot id
-        # Per-step scratch, valid from a step's count to its scatter (so a reorder
+        # Per-step scratch, valid from a step's count to its sensing (so a reorder
         # between segments need not permute them).
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
         self.robot_rank = ti.field(i32, (T, N) if self.spatial else (1, 1))  # place in cell
