@@ -7,6 +7,7 @@ import dataclasses
 import shutil
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from opiga_ti import SimConfig, simulate
@@ -151,8 +152,6 @@ def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
         ["--experiment", "scaling", "--config", str(cfg), "--out", str(out), "--no-progress"],
     )
     assert code == 0
-    import pandas as pd
-
     trials = pd.read_parquet(out / "scaling" / "trials.parquet")
     assert sorted(trials["population"].unique()) == [15, 150]
     side = trials.groupby("population")["arena_side_m"].first()
@@ -195,8 +194,6 @@ def test_reordering_robots_in_memory_changes_no_result(algorithm):
     for col in ("collected", "collisions", "encounters", "pickups", "x", "y"):
         np.testing.assert_array_equal(sorted_.robots[col], plain.robots[col], err_msg=col)
     if algorithm == "opiga":
-        import pandas as pd
-
         pd.testing.assert_frame_equal(sorted_.generations, plain.generations)
 
 
@@ -226,8 +223,6 @@ def test_numbering_objects_in_bin_order_is_invisible():
     by_object = other.objects.copy()
     by_object["object"] = perm[by_object["object"].to_numpy()]
     by_object = by_object.sort_values(["trial", "object"]).reset_index(drop=True)
-    import pandas as pd
-
     pd.testing.assert_frame_equal(plain.objects, by_object)
 
 
