@@ -89,6 +89,14 @@ def paper_regime(duration_s: float, trials: int) -> SimConfig:
     return SimConfig(env="urban", n_robots=15, n_trials=trials, duration_s=duration_s)
 
 
+def scaling_populations(text: str) -> list[int]:
+    """The populations of a `--scaling` value ("10000,100000"; "" for none)."""
+    values = [v.strip() for v in text.split(",") if v.strip()]
+    if not all(v.isdigit() and int(v) > 0 for v in values):
+        fail(f"--scaling takes positive integers separated by commas, got {text!r}")
+    return [int(v) for v in values]
+
+
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m opiga_ti.bench", description=__doc__.split("\n")[0])
     p.add_argument("--json", metavar="FILE", help="write the records as a JSON list")
@@ -114,6 +122,9 @@ def main(argv=None) -> int:
         args.trials, args.duration, args.repeat = 50, 10.0, 1
     if args.trials <= 0 or args.duration <= 0 or args.repeat <= 0:
         fail("--trials, --duration and --repeat must be positive")
+    populations = scaling_populations(args.scaling)
+    if populations and args.scaling_steps <= 0:
+        fail("--scaling-steps must be positive")
     base = paper_regime(args.duration, args.trials)
     records = []
     print(
@@ -139,7 +150,6 @@ def main(argv=None) -> int:
         rec["phase_share"] = share
         print(f"  {phase:<32} {100 * share:5.1f}%")
     print(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
-    populations = [int(v) for v in args.scaling.split(",") if v.strip()]
     if populations:
         print("\nscaling: one trial, CRW, robots spread at the paper's density, per-step schedule")
         head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"

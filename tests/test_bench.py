@@ -2,6 +2,8 @@
 
 import json
 
+import pytest
+
 from opiga_ti.bench import main
 from opiga_ti.cli import run_cli
 
@@ -27,3 +29,13 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
 def test_bench_rejects_a_non_positive_count(capsys):
     assert run_cli(main, ["--repeat", "0"]) == 2
     assert capsys.readouterr().err.startswith("error: ")
+
+
+@pytest.mark.parametrize(
+    "flags", [["--scaling", "abc"], ["--scaling", "1000,-5"], ["--scaling-steps", "0"]]
+)
+def test_bench_rejects_bad_scaling_flags_before_running(flags, capsys):
+    assert run_cli(main, flags) == 2
+    captured = capsys.readouterr()
+    assert captured.err.startswith("error: ") and captured.err.count("\n") == 1
+    assert captured.out == ""  # no case ran
