@@ -15,8 +15,8 @@ over robots) give the same result:
 3. `_func_resolve`: the robot that won its claim takes the object.
 
 Spatial worlds find neighbours through a cell list rebuilt every step by a
-counting sort (`_func_count` and `_func_column_total`, or on CPU
-`_func_count_trial`; then `_func_column_starts`, `_func_scatter`): each
+counting sort (`_func_count`, `_func_column_total`, `_func_column_starts`,
+or on CPU the serial `_func_count_trial`; then `_func_scatter`): each
 robot's position, previous position, fitness and id are copied, sorted by
 cell, into a snapshot that phase 1 reads, so no cell has a capacity to
 overflow and a robot may move while others still sense it.
@@ -248,38 +248,39 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
 def _func_count(w: ti.template(), t, i):
     """Cell list, pass 1: robot i's cell, its count, and i's rank among the robots
     counted in that cell so far (its place in the cell's range)."""
-    _, c = _func_file_cell(w, t, i)
+    c = _func_file_cell(w, t, i)
     w.robot_rank[t, i] = ti.atomic_add(w.cell_count[t, c], 1)
 
 
 @ti.func
 def _func_file_cell(w: ti.template(), t, i):
-    """Robot i's cell c = bx * bins + by, stored in robot_cell; returns (bx, c)."""
+    """Robot i's cell c = bx * bins + by, stored in robot_cell and returned."""
     n_bins = w.ip[IP_ROBOT_BINS]
     bx, by = _func_bin(w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], n_bins)
     c = bx * n_bins + by
     w.robot_cell[t, i] = c
-    return bx, c
+    return c
 
 
 @ti.func
-def _func_count_trial(w: ti.template(), t, n, resolve_step, ctrl: ti.template()):
-    """Cell list, passes 1 and 2 for all n robots of trial t in one serial loop (CPU,
-    where an atomic costs over ten times a plain increment): each robot's cell and rank,
-    the cell counts and the column totals. When resolve_step >= 0, each robot first
-    finishes phase 3 of that step, which saves the CPU a task boundary per step."""
-    n_bins = w.ip[IP_ROBOT_BINS]
-    for x in range(n_bins):
-        w.column_total[t, x] = 0
+def _func_count_trial(w: ti.template(), t, n):
+    """Cell list, passes 1 to 3 for all n robots of trial t in one serial loop (CPU,
+    where an atomic costs over ten times a plain increment): each robot's cell and
+    rank, the cell counts, then where each cell starts in the snapshot (the counts
+    return to zero for the next step)."""
     for i in range(n):
-        if resolve_step >= 0:
-            _func_resolve(w, t, i, resolve_step, ctrl)
-        bx, c = _func_file_cell(w, t, i)
+        c = _func_file_cell(w, t, i)
         rank = w.cell_count[t, c]
         w.robot_rank[t, i] = rank
         # Plain stores: `+=` on a field would compile to an atomic.
         w.cell_count[t, c] = rank + 1
-        w.column_total[t, bx] = w.column_total[t, bx] + 1
+    n_cells = w.ip[IP_ROBOT_BINS] * w.ip[IP_ROBOT_BINS]
+    start = 0
+    for c in range(n_cells):
+        w.cell_start[t, c] = start
+        start += w.cell_count[t, c]
+        w.cell_count[t, c] = 0
+    w.cell_start[t, n_cells] = start
 
 
 @ti.func
@@ -310,10 +311,14 @@ def _func_column_starts(w: ti.template(), t, x):
 
 
 @ti.func
-def _func_scatter(w: ti.template(), t, i, ctrl: ti.template()):
+def _func_scatter(w: ti.template(), t, i, resolve_step, ctrl: ti.template()):
     """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness for
     OPI-GA, id) into its place in its cell's range, and that place into robot_slot (so
-    that i's own sensing can step over it)."""
+    that i's own sensing can step over it). When resolve_step >= 0, robot i first
+    finishes phase 3 of that step (CPU: one task boundary fewer per step); the
+    snapshot reads nothing phase 3 writes."""
+    if resolve_step >= 0:
+        _func_resolve(w, t, i, resolve_step, ctrl)
     s = w.cell_start[t, w.robot_cell[t, i]] + w.robot_rank[t, i]
     w.robot_slot[t, i] = s
     w.snap_pos[t, s] = w.pos[t, i]

@@ -46,7 +46,7 @@ from .steering import _func_scaam_evaporate
 ) = range(10)
 # Filing robots into the cell list: on CPU one serial count per trial (atomics cost
 # over ten times a plain increment there), on GPU an atomic count per robot.
-FILE_CPU = (PHASE_COUNT_TRIAL, PHASE_COLUMN_STARTS, PHASE_SCATTER)
+FILE_CPU = (PHASE_COUNT_TRIAL, PHASE_SCATTER)
 FILE_GPU = (PHASE_COUNT, PHASE_COLUMN_TOTALS, PHASE_COLUMN_STARTS, PHASE_SCATTER)
 ALL_PAIRS_STEP = (PHASE_SENSE_ALL, PHASE_ACT, PHASE_RESOLVE)
 
@@ -250,7 +250,7 @@ class World:
     ):
         """The given phases in order, in one launch: each a parallel loop over (trial,
         robot), over (trial, cell column) for the column passes, or over trials for
-        the CPU's serial count (which first resolves step resolve_step if >= 0).
+        the CPU's serial count. The scatter first resolves step resolve_step if >= 0.
 
         CPU: robots outermost (a flattened 2-D range costs an index decode and
         blocks LLVM's optimisations per element: measured 1.5x slower at 10^5
@@ -265,14 +265,14 @@ class World:
                         _func_column_starts(self, t, x)
             elif ti.static(phase == PHASE_COUNT_TRIAL):
                 for t in range(n_trials):
-                    _func_count_trial(self, t, n, resolve_step, ctrl)
+                    _func_count_trial(self, t, n)
             elif ti.static(self.robots_outer):
                 for i in range(n):
                     for t in range(n_trials):
-                        self._robot_phase(phase, t, i, step, n, ctrl, ablate)
+                        self._robot_phase(phase, t, i, step, n, resolve_step, ctrl, ablate)
             else:
                 for t, i in ti.ndrange(n_trials, n):
-                    self._robot_phase(phase, t, i, step, n, ctrl, ablate)
+                    self._robot_phase(phase, t, i, step, n, resolve_step, ctrl, ablate)
 
     @ti.func
     def _robot_phase(
@@ -282,13 +282,14 @@ class World:
         i,
         step,
         n,
+        resolve_step,
         ctrl: ti.template(),
         ablate: ti.template(),
     ):
         if ti.static(phase == PHASE_COUNT):
             _func_count(self, t, i)
         elif ti.static(phase == PHASE_SCATTER):
-            _func_scatter(self, t, i, ctrl)
+            _func_scatter(self, t, i, resolve_step, ctrl)
         elif ti.static(phase == PHASE_SENSE_CELLS):
             _func_sense_cells(self, t, i, step, ctrl)
         elif ti.static(phase == PHASE_SENSE_ALL):
@@ -308,7 +309,7 @@ class World:
     def _cell_step(self, ctrl):
         """A spatial step's phases. CPU: sense and act in one pass (not for SCAAM, whose
         marks one robot writes while sensing and others read while acting), the
-        resolve folded into the next step's count; each task boundary costs a
+        resolve folded into the next step's scatter; each task boundary costs a
         wake-up of the worker threads."""
         if not self.robots_outer:
             return FILE_GPU + (PHASE_SENSE_CELLS, PHASE_ACT, PHASE_RESOLVE)
