@@ -130,11 +130,19 @@ def _func_rays(w: ti.template(), p, d_f):
 
 
 @ti.func
+def _func_pair_reach2(w: ti.template()):
+    """Squared centre distance (m^2) under which two robots interact: a ray of one can
+    reach the other's body (2 r + sensor range) or one sees the other's LED."""
+    reach = ti.max(2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE], w.fp[FP_LED_RANGE])
+    return reach * reach
+
+
+@ti.func
 def _func_sense_near(w: ti.template(), t, i, step, p, d_f, q, q_prev, d2, rd):
-    """Another robot (centre q, a step ago q_prev; squared distance d2 < (2 r + range)^2)
-    against robot i (at p, heading d_f): i's rays and body gap, and whether i sees its
-    LED come into range (the caller then calls `_func_encounter`). rd: i's (left, front,
-    right) readings so far."""
+    """Another robot (centre q, a step ago q_prev; squared distance d2 under
+    `_func_pair_reach2`) against robot i (at p, heading d_f): i's rays and body gap,
+    and whether i sees its LED come into range (the caller then calls
+    `_func_encounter`). rd: i's (left, front, right) readings so far."""
     radius = w.fp[FP_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     led = w.fp[FP_LED_RANGE]
@@ -195,8 +203,7 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
     """Phase 1 for one robot, with an all-pairs loop over the trial's n robots."""
     p, d_f, rd, static_gap = _func_sense_begin(w, t, i, ablate)
     gap = static_gap
-    reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
-    reach2 = reach * reach
+    reach2 = _func_pair_reach2(w)
     for j in range(0 if ti.static(ablate & ABLATE_PAIRS) else n):
         q = w.pos[t, j]
         dv = q - p
@@ -220,8 +227,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     """
     p, d_f, rd, static_gap = _func_sense_begin(w, t, i, 0)
     gap = static_gap
-    reach = 2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE]
-    reach2 = reach * reach
+    reach2 = _func_pair_reach2(w)
     f0, c0, f1, c1 = _func_block_runs(
         w.cell_start, t, p, w.fp[FP_ROBOT_BIN_INV], w.ip[IP_ROBOT_BINS]
     )
@@ -342,9 +348,7 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
         w.reading[t, i, 1] = rd[1]
         w.reading[t, i, 2] = rd[2]
         w.gap[t, i] = static_gap
-    radius = w.fp[FP_RADIUS]
-    reach = 2.0 * radius + w.fp[FP_SENSOR_RANGE]
-    reach2 = reach * reach
+    reach2 = _func_pair_reach2(w)
     for a in range(0 if ti.static(ablate & ABLATE_PAIRS) else n):
         p = w.pos[t, a]
         for b in range(a + 1, n):

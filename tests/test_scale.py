@@ -89,6 +89,34 @@ def test_cell_list_has_no_capacity_to_overflow():
     _assert_same_contacts_and_encounters(cells, brute)
 
 
+@pytest.mark.parametrize("spatial", ["off", "on"])
+def test_an_led_range_beyond_the_sensor_reach_still_gives_encounters(spatial):
+    """Robots 0.4 m apart, centre to centre: out of each other's rays (0.1 m from the
+    body), in each other's LED range when it is 0.3 m from the body. All pairs and the
+    cell list (whose cells must then cover the LED range) both count the encounter."""
+    n = 300
+    pos = np.zeros((1, n, 2), dtype=np.float32)
+    pos[0, :, 0] = 1.0 + 0.4 * (np.arange(n) % 20)  # rows of 20, 0.4 m apart
+    pos[0, :, 1] = 1.0 + 0.6 * (np.arange(n) // 20)
+    angle = np.zeros((1, n))
+    config = SimConfig(
+        env="rn",
+        algorithm="opiga",
+        n_robots=n,
+        n_trials=1,
+        duration_s=1.0,
+        spatial=spatial,
+        layout=LayoutSpec(side_m=10.0, n_objects=0),
+    )
+    near = _sense(config, pos, angle)
+    wide = _sense(
+        config.replace(robot=dataclasses.replace(config.robot, led_extra_m=0.3)), pos, angle
+    )
+    assert near["encounters"].sum() == 0
+    assert (wide["encounters"] >= 1).all()
+    np.testing.assert_array_equal(wide["reading"], near["reading"])
+
+
 @pytest.mark.parametrize("env_seed", [11, 15])
 def test_binned_buildings_give_the_grid_ray_distances(env_seed):
     layout = generate_layout("urban", env_seed)
