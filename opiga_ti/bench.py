@@ -7,7 +7,9 @@ Cases (all on one machine, one run, so ratios compare):
   removes. Controller sync and Python are timed directly;
 - scaling: one trial of 10^4, 10^5, 10^6 robots (CRW, spread over an arena at
   the paper's density, RN and Urban), per-step schedule with cell lists:
-  robot-steps per second and bytes per robot.
+  robot-steps per second, bytes per robot, and the CPU time per robot-step with
+  the cores it kept busy (CPU time over wall time: on a shared machine the wall
+  time drifts with what the host gives, the CPU time much less).
 
 Each case is timed `--repeat` times after a warm-up run (which compiles); the
 median is reported.
@@ -41,12 +43,13 @@ PHASES = {
 def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dict:
     """Median wall time of `simulate(config)` after one warm-up; returns a record."""
     simulate(config.replace(duration_s=config.dt_s * 40), arch=arch, ablate=ablate)
-    walls, loops, python = [], [], []
+    walls, loops, cpus, python = [], [], [], []
     for _ in range(repeat):
         t0 = time.perf_counter()
         result = simulate(config, arch=arch, ablate=ablate)
         walls.append(time.perf_counter() - t0)
         loops.append(result.timing["total_s"])
+        cpus.append(result.timing["cpu_s"])
         python.append(walls[-1] - result.timing["kernel_s"])
     # Throughput over the whole call (setup included) for many-trial cases; over the
     # stepping loop for single huge trials, whose one-off setup is reported apart.
@@ -60,6 +63,10 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
         "steps": config.n_steps,
         "seconds": seconds,
         "robot_steps_per_s": robot_steps / seconds,
+        # CPU time of all threads over the stepping loop: steadier than wall time on a
+        # shared machine; cores = its ratio to the loop's wall time.
+        "cpu_ns_per_robot_step": 1e9 * statistics.median(cpus) / robot_steps,
+        "cores": statistics.median(c / w for c, w in zip(cpus, loops, strict=True)),
         "python_share": statistics.median(python) / statistics.median(walls),
         "setup_s": statistics.median(walls) - statistics.median(loops),
         "schedule": result.timing["schedule"],
@@ -153,14 +160,15 @@ def main(argv=None) -> int:
     if populations:
         print("\nscaling: one trial, CRW, robots spread at the paper's density, per-step schedule")
         head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
-        print(f"{head} {'ns/robot-step':>14}")
+        print(f"{head} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} {'cores':>6}")
     for n in populations:
         for env in ("rn", "urban"):
             rec = scaling_case(n, env, args.arch, args.scaling_steps, args.repeat)
             records.append(rec)
             print(
                 f"{n:>9} {env:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
-                f"{rec['bytes_per_robot']:>12.0f} {1e9 / rec['robot_steps_per_s']:>14.1f}"
+                f"{rec['bytes_per_robot']:>12.0f} {1e9 / rec['robot_steps_per_s']:>14.1f} "
+                f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}"
             )
     if args.json:
         with open(args.json, "w") as fh:

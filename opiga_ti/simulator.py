@@ -135,7 +135,8 @@ class SimResult:
         end_state: the controller's learned state per trial (for a follow-on run).
         layouts: the layouts used (one, or one per trial).
         timing: seconds in kernels and on the Python side (kernel_s, python_s,
-            total_s), robot_steps, schedule, and world_bytes (the fields of the world
+            total_s), the CPU seconds of all the process's threads over total_s
+            (cpu_s), robot_steps, schedule, and world_bytes (the fields of the world
             the run used).
     """
 
@@ -476,6 +477,7 @@ def simulate(
 
     kernel_s = 0.0
     t_start = time.perf_counter()
+    cpu_start = time.process_time()
     if k:
         capture(0)
     s0 = 0
@@ -501,6 +503,7 @@ def simulate(
         capture(n_steps)
     controller.finish(batch, n_steps)
     total_s = time.perf_counter() - t_start
+    cpu_s = time.process_time() - cpu_start
 
     robots = _robot_table(batch, config)
     trials = _trial_table(robots, batch, config, layouts)
@@ -516,6 +519,7 @@ def simulate(
             "kernel_s": kernel_s,
             "python_s": total_s - kernel_s,
             "total_s": total_s,
+            "cpu_s": cpu_s,
             "robot_steps": batch.n_trials * batch.n_robots * n_steps,
             "schedule": schedule,
             "world_bytes": batch.world.nbytes(),  # the fields of the world this run used

@@ -1,6 +1,7 @@
 """The benchmark CLI runs every case and writes records that add up."""
 
 import json
+import os
 
 import pytest
 
@@ -23,6 +24,9 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
         assert r["robot_steps_per_s"] > 0
         assert r["robot_steps_per_s"] == r["trials"] * r["robots"] * r["steps"] / r["seconds"]
     assert all(r["schedule"] == "per_step" and r["bytes_per_robot"] > 0 for r in scaling)
+    # CPU time of all threads: positive, and no more cores busy than the machine has.
+    assert all(r["cpu_ns_per_robot_step"] > 0 for r in scaling)
+    assert all(0 < r["cores"] <= (os.cpu_count() or 1) + 0.25 for r in scaling)
     assert "scaling: one trial" in capsys.readouterr().out
 
 
