@@ -228,17 +228,15 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     p, d_f, rd, static_gap = _func_sense_begin(w, t, i, 0)
     gap = static_gap
     reach2 = _func_pair_reach2(w)
-    f0, c0, f1, c1 = _func_block_runs(
-        w.cell_start, t, p, w.fp[FP_ROBOT_BIN_INV], w.ip[IP_ROBOT_BINS]
-    )
-    # The block holds robot i itself, at place `me` of the runs' c0 + c1 slots: the
-    # loop steps over it without a test, and has one branch per robot (mispredicted
-    # branches, not arithmetic, are this loop's cost).
-    s_me = w.robot_slot[t, i]
-    me = s_me - f0 if s_me < f0 + c0 else c0 + s_me - f1
-    for k in range(c0 + c1 - 1):
+    # The block holds robot i itself, at place `me` of its slots: the loop steps over
+    # it without a test, and has one branch per robot (mispredicted branches, not
+    # arithmetic, are this loop's cost). Its bounds come from the scatter, so they
+    # load early, where computing them here would leave the branch waiting.
+    block = w.robot_block[t, i]
+    f0, c0, f1_c0, me, others = block[0], block[1], block[2], block[3], block[4]
+    for k in range(others):
         u = k + 1 if k >= me else k
-        s = f0 + u if u < c0 else f1 + u - c0
+        s = f0 + u if u < c0 else f1_c0 + u
         q = w.snap_pos[t, s]
         dv = q - p
         d2 = dv.dot(dv)
@@ -319,14 +317,20 @@ def _func_column_starts(w: ti.template(), t, x):
 @ti.func
 def _func_scatter(w: ti.template(), t, i, resolve_step, ctrl: ti.template()):
     """Cell list, pass 4: robot i's snapshot (position now and a step ago, fitness for
-    OPI-GA, id) into its place in its cell's range, and that place into robot_slot (so
-    that i's own sensing can step over it). When resolve_step >= 0, robot i first
+    OPI-GA, id) into its place s in its cell's range, and the block of 2 x 2 cells i
+    senses (`_func_block_runs`) into robot_block: (first0, count0, first1 - count0,
+    me, others), where me is s's place in the block (so that i's sensing can step
+    over it) and others the block's robots but i. When resolve_step >= 0, robot i first
     finishes phase 3 of that step (CPU: one task boundary fewer per step); the
     snapshot reads nothing phase 3 writes."""
     if resolve_step >= 0:
         _func_resolve(w, t, i, resolve_step, ctrl)
     s = w.cell_start[t, w.robot_cell[t, i]] + w.robot_rank[t, i]
-    w.robot_slot[t, i] = s
+    f0, c0, f1, c1 = _func_block_runs(
+        w.cell_start, t, w.pos[t, i], w.fp[FP_ROBOT_BIN_INV], w.ip[IP_ROBOT_BINS]
+    )
+    me = s - f0 if s < f0 + c0 else c0 + s - f1
+    w.robot_block[t, i] = ti.Vector([f0, c0, f1 - c0, me, c0 + c1 - 1])
     w.snap_pos[t, s] = w.pos[t, i]
     w.snap_prev[t, s] = w.pos_prev[t, i]
     if ti.static(ctrl == CTRL_OPIGA):

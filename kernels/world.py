@@ -125,7 +125,8 @@ class World:
         # between segments need not permute them).
         self.robot_cell = ti.field(i32, (T, N) if self.spatial else (1, 1))
         self.robot_rank = ti.field(i32, (T, N) if self.spatial else (1, 1))  # place in cell
-        self.robot_slot = ti.field(i32, (T, N) if self.spatial else (1, 1))  # in snapshot
+        # The 2 x 2 cells a robot senses: two runs of the snapshot (physics._func_scatter).
+        self.robot_block = ti.field(ti.types.vector(5, i32), (T, N) if self.spatial else (1, 1))
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
 
