@@ -12,7 +12,8 @@ Cases (all on one machine, one run, so ratios compare):
   time drifts with what the host gives, the CPU time much less).
 
 Each case is timed `--repeat` times after a warm-up run (which compiles); the
-median is reported.
+median is reported. Scaling cases under 10^5 robots are timed more often (up to
+10x; `repeats` in the JSON record).
 """
 
 from __future__ import annotations
@@ -75,8 +76,15 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
     }
 
 
+def scaling_repeats(n: int, repeat: int) -> int:
+    """Runs of a scaling case of n robots: `repeat`, and more below 10^5 robots (up to
+    10x), whose runs last a fraction of a second, so one bad moment of a shared
+    machine does not set their median."""
+    return max(repeat, min(10 * repeat, round(repeat * 100_000 / n)))
+
+
 def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int) -> dict:
-    """One trial of n robots at the paper's density; median of `repeat` runs."""
+    """One trial of n robots at the paper's density; median of `scaling_repeats` runs."""
     k = (n / 15) ** 0.5
     config = SimConfig(
         env=env,
@@ -87,8 +95,9 @@ def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int) -> dict
         start="spread",
         layout=scaled_layout(LayoutSpec(), k),
     )
-    rec = time_case(config, arch, repeat)
-    rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n)
+    runs = scaling_repeats(n, repeat)
+    rec = time_case(config, arch, runs)
+    rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n, repeats=runs)
     return rec
 
 

@@ -5,7 +5,7 @@ import os
 
 import pytest
 
-from opiga_ti.bench import main
+from opiga_ti.bench import main, scaling_repeats
 from opiga_ti.cli import run_cli
 
 
@@ -27,7 +27,13 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     # CPU time of all threads: positive, and no more cores busy than the machine has.
     assert all(r["cpu_ns_per_robot_step"] > 0 for r in scaling)
     assert all(0 < r["cores"] <= (os.cpu_count() or 1) + 0.25 for r in scaling)
+    assert all(r["repeats"] == 10 for r in scaling)  # 2000 robots: 10x --repeat 1
     assert "scaling: one trial" in capsys.readouterr().out
+
+
+def test_small_scaling_cases_repeat_more():
+    counts = [scaling_repeats(n, 3) for n in (1000, 10_000, 30_000, 100_000, 10**6)]
+    assert counts == [30, 30, 10, 3, 3]
 
 
 def test_bench_rejects_a_non_positive_count(capsys):
