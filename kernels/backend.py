@@ -13,7 +13,8 @@ from taichi.lang.field import Field  # noqa: E402, F401
 from taichi.lang.matrix import MatrixField  # noqa: E402, F401
 
 ARCHES = ("cpu", "cuda", "vulkan")
-_state = {"arch": None, "threads": None}
+PIN_ENV = "OPIGA_PIN_THREADS"  # "1": pin Taichi's CPU threads, one per core
+_state = {"arch": None, "threads": None, "pinned": []}
 
 
 class ArchUnavailable(RuntimeError):
@@ -26,6 +27,9 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     Args:
         arch: "cpu", "cuda" or "vulkan"; never a silent fallback to another backend.
         threads: CPU worker threads (None: Taichi's default, all cores).
+
+    With OPIGA_PIN_THREADS=1 in the environment, the threads Taichi starts on CPU
+    are pinned, one core each, in turn (`pin_new_threads`).
     """
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; choose one of {', '.join(ARCHES)}")
@@ -40,6 +44,10 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     if threads is not None:
         kwargs["cpu_max_num_threads"] = int(threads)
     target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
+    pin = os.environ.get(PIN_ENV, "0")
+    if pin not in ("0", "1"):
+        raise ArchUnavailable(f"{PIN_ENV} must be 0 or 1, got {pin!r}")
+    before = _thread_ids()
     try:
         ti.init(arch=target, enable_fallback=False, log_level=ti.ERROR, **kwargs)
     except RuntimeError as exc:
@@ -50,6 +58,38 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     if actual != target:
         raise ArchUnavailable(f"arch {arch!r} is not available on this machine; use --arch cpu")
     _state.update(arch=arch, threads=threads)
+    if pin == "1" and arch == "cpu":
+        _state["pinned"] = pin_new_threads(before)
+
+
+def _thread_ids() -> set[int]:
+    tasks = "/proc/self/task"  # Linux; elsewhere pinning is refused anyway
+    return {int(t) for t in os.listdir(tasks)} if os.path.isdir(tasks) else set()
+
+
+def pin_new_threads(before: set[int]) -> list[tuple[int, int]]:
+    """Pin each thread started since `before` (thread ids) to one core, in turn over the
+    cores this process may use; returns (thread id, core) pairs. Linux only.
+
+    Taichi's CPU workers sleep between a step's parallel tasks; on this project's
+    2-core VM they kept 1.35-1.46 cores busy unpinned and 1.72-1.81 pinned (one
+    trial of 10^5 robots; why the scheduler leaves a core idle was not found).
+    Off by default: several processes pinned alike would share cores.
+    """
+    if not hasattr(os, "sched_setaffinity"):
+        raise ArchUnavailable(f"{PIN_ENV}=1 needs Linux thread affinity (os.sched_setaffinity)")
+    cores = sorted(os.sched_getaffinity(0))
+    pinned = []
+    for k, tid in enumerate(sorted(_thread_ids() - before)):
+        core = cores[k % len(cores)]
+        os.sched_setaffinity(tid, {core})
+        pinned.append((tid, core))
+    return pinned
+
+
+def pinned_threads() -> list[tuple[int, int]]:
+    """(thread id, core) of the threads `init` pinned (empty unless OPIGA_PIN_THREADS=1)."""
+    return list(_state["pinned"])
 
 
 def current_arch() -> str | None:

@@ -26,7 +26,7 @@ import statistics
 import sys
 import time
 
-from . import __version__
+from . import __version__, kernels
 from .cli import fail, run_cli
 from .config import ALGORITHMS, SimConfig
 from .experiments import scaled_layout
@@ -71,6 +71,7 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
         "python_share": statistics.median(python) / statistics.median(walls),
         "setup_s": statistics.median(walls) - statistics.median(loops),
         "schedule": result.timing["schedule"],
+        "pinned_threads": len(kernels.backend.pinned_threads()),
         "world_bytes": result.timing["world_bytes"],
         "arch": arch,
     }
@@ -143,9 +144,10 @@ def main(argv=None) -> int:
         fail("--scaling-steps must be positive")
     base = paper_regime(args.duration, args.trials)
     records = []
+    pinned = os.environ.get(kernels.backend.PIN_ENV) == "1"
     print(
         f"opiga-ti {__version__} bench on {platform.processor() or platform.machine()}, "
-        f"arch {args.arch}; median of {args.repeat}"
+        f"arch {args.arch}{', threads pinned' if pinned else ''}; median of {args.repeat}"
     )
     print(f"{'case':<34} {'controller':<8} {'Mrobot-steps/s':>14} {'python %':>9}")
     for alg in ALGORITHMS:

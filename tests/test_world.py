@@ -1,5 +1,10 @@
 """Foundation invariants of the batched world (issue: foundation)."""
 
+import json
+import os
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from opiga_ti.kernels import codes
@@ -160,10 +165,6 @@ def test_layouts_can_be_given_and_seeds_must_match():
 
 
 def test_results_do_not_depend_on_the_thread_count(tmp_path):
-    import json
-    import subprocess
-    import sys
-
     script = (
         "import sys, json\n"
         "from opiga_ti import SimConfig, simulate\n"
@@ -183,6 +184,40 @@ def test_results_do_not_depend_on_the_thread_count(tmp_path):
         )
         outs.append(json.loads(done.stdout.strip().splitlines()[-1]))
     assert outs[0] == outs[1]
+
+
+@pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="thread affinity is Linux only")
+def test_pinned_threads_change_no_result():
+    """OPIGA_PIN_THREADS=1 pins each thread Taichi starts to one core, in turn, and
+    changes no result (per-step schedule, cell lists); any other value is refused."""
+    script = (
+        "import json, os\n"
+        "from opiga_ti import SimConfig, simulate\n"
+        "from opiga_ti.kernels import backend\n"
+        "from opiga_ti.layouts import LayoutSpec\n"
+        "c = SimConfig(env='rn', algorithm='crw', n_robots=300, n_trials=2, duration_s=5.0,\n"
+        "              schedule='per_step', spatial='on', start='spread',\n"
+        "              layout=LayoutSpec(side_m=10.0, n_objects=200))\n"
+        "r = simulate(c)\n"
+        "pins = [(sorted(os.sched_getaffinity(t)), core) for t, core in backend.pinned_threads()]\n"
+        "print(json.dumps([pins, r.robots[['collected','collisions','x','y']]"
+        ".astype(float).values.tolist()]))\n"
+    )
+
+    def run(pin):
+        env = {**os.environ, "OPIGA_PIN_THREADS": pin}
+        return subprocess.run(
+            [sys.executable, "-c", script], capture_output=True, text=True, timeout=300, env=env
+        )
+
+    free, pinned = (json.loads(run(p).stdout.strip().splitlines()[-1]) for p in ("0", "1"))
+    assert free[0] == []
+    assert len(pinned[0]) >= 2  # at least Taichi's worker threads
+    assert all(cores == [core] for cores, core in pinned[0])
+    assert len({core for _, core in pinned[0]}) == min(len(pinned[0]), len(os.sched_getaffinity(0)))
+    assert pinned[1] == free[1]
+    bad = run("yes")
+    assert bad.returncode != 0 and "OPIGA_PIN_THREADS must be 0 or 1" in bad.stderr
 
 
 def test_the_object_table_agrees_with_the_trial_counts(urban_trace):
