@@ -86,7 +86,8 @@ FP_OBJ_BIN_INV = 32  # 1 / object-bin side (m), spatial worlds
 FP_ROBOT_BIN_INV = 33  # 1 / robot-cell side (m), cell lists
 FP_NAV_CELL = 34  # m, homing-grid cell
 FP_CAMERA_SIN = 35  # sin(half field of view)
-N_FP = 36
+FP_PAIR_REACH = 36  # m, centre distance under which robots interact (rays or LED)
+N_FP = 37
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration

@@ -54,6 +54,7 @@ from .codes import (
     FP_NEST_X,
     FP_NEST_Y,
     FP_OBJ_BIN_INV,
+    FP_PAIR_REACH,
     FP_PICKUP_DIST,
     FP_RADIUS,
     FP_ROBOT_BIN_INV,
@@ -131,9 +132,9 @@ def _func_rays(w: ti.template(), p, d_f):
 
 @ti.func
 def _func_pair_reach2(w: ti.template()):
-    """Squared centre distance (m^2) under which two robots interact: a ray of one can
-    reach the other's body (2 r + sensor range) or one sees the other's LED."""
-    reach = ti.max(2.0 * w.fp[FP_RADIUS] + w.fp[FP_SENSOR_RANGE], w.fp[FP_LED_RANGE])
+    """Squared centre distance (m^2) under which two robots interact (the config's
+    `RobotConfig.interaction_reach_m`, which also sizes the robot cells)."""
+    reach = w.fp[FP_PAIR_REACH]
     return reach * reach
 
 

@@ -36,6 +36,12 @@ class RobotConfig:
     led_extra_m: float = 0.1  # LED range = 2 radii + this, centre to centre
     avoid_hold_s: float = 0.5  # goal steering paused after an avoidance turn
 
+    @property
+    def interaction_reach_m(self) -> float:
+        """Centre distance (m) under which two robots interact: a ray of one can reach
+        the other's body, or one sees the other's LED."""
+        return 2 * self.radius_m + max(self.sensor_range_m, self.led_extra_m)
+
 
 @dataclass(frozen=True)
 class CrwConfig:

@@ -188,9 +188,7 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
             nav.append(home_direction_codes(layout_grids(lay, nav_cell, r)[1]))
         else:
             nav.append(np.full((1, 1), HOME_DIRECT, dtype=np.uint8))
-    # As kernels/physics.py `_func_pair_reach2`: rays reaching a body, or an LED in range.
-    reach = 2 * r + max(config.robot.sensor_range_m, config.robot.led_extra_m)
-    bins, cell = robot_cells(side, reach)
+    bins, cell = robot_cells(side, config.robot.interaction_reach_m)
     return Scene(
         layouts=layouts,
         spatial=True,

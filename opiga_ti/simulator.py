@@ -165,6 +165,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
     fp[codes.FP_CAMERA_SIN] = math.sin(math.radians(r.camera_half_angle_deg))
     fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
     fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
+    fp[codes.FP_PAIR_REACH] = r.interaction_reach_m
     fp[codes.FP_NEST_X], fp[codes.FP_NEST_Y] = layout.nest_xy
     fp[codes.FP_NEST_R] = layout.nest_radius_m
     fp[codes.FP_CELL] = config.grid_cell_m
