@@ -44,9 +44,7 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     if threads is not None:
         kwargs["cpu_max_num_threads"] = int(threads)
     target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
-    pin = os.environ.get(PIN_ENV, "0")
-    if pin not in ("0", "1"):
-        raise ArchUnavailable(f"{PIN_ENV} must be 0 or 1, got {pin!r}")
+    pin = pin_requested()
     before = _thread_ids()
     try:
         ti.init(arch=target, enable_fallback=False, log_level=ti.ERROR, **kwargs)
@@ -58,8 +56,16 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     if actual != target:
         raise ArchUnavailable(f"arch {arch!r} is not available on this machine; use --arch cpu")
     _state.update(arch=arch, threads=threads)
-    if pin == "1" and arch == "cpu":
+    if pin and arch == "cpu":
         _state["pinned"] = pin_new_threads(before)
+
+
+def pin_requested() -> bool:
+    """Whether OPIGA_PIN_THREADS asks for pinned CPU threads ("1"; unset or "0": no)."""
+    pin = os.environ.get(PIN_ENV, "0")
+    if pin not in ("0", "1"):
+        raise ArchUnavailable(f"{PIN_ENV} must be 0 or 1, got {pin!r}")
+    return pin == "1"
 
 
 def _thread_ids() -> set[int]:

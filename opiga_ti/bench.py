@@ -144,7 +144,7 @@ def main(argv=None) -> int:
         fail("--scaling-steps must be positive")
     base = paper_regime(args.duration, args.trials)
     records = []
-    pinned = os.environ.get(kernels.backend.PIN_ENV) == "1"
+    pinned = kernels.backend.pin_requested()
     print(
         f"opiga-ti {__version__} bench on {platform.processor() or platform.machine()}, "
         f"arch {args.arch}{', threads pinned' if pinned else ''}; median of {args.repeat}"
