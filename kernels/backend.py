@@ -3,6 +3,8 @@
 Keeping `import taichi as ti` here keeps a switch to a maintained fork small.
 """
 
+import contextlib
+import io
 import os
 
 os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
@@ -47,7 +49,9 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     pin = pin_requested()
     before = _thread_ids()
     try:
-        ti.init(arch=target, enable_fallback=False, log_level=ti.ERROR, **kwargs)
+        # ti.init prints "[Taichi] Starting on arch=..." to stdout, which is the commands' own.
+        with contextlib.redirect_stdout(io.StringIO()):
+            ti.init(arch=target, enable_fallback=False, log_level=ti.ERROR, **kwargs)
     except RuntimeError as exc:
         raise ArchUnavailable(
             f"arch {arch!r} is not available on this machine ({exc}); use --arch cpu"

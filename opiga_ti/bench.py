@@ -20,14 +20,13 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import platform
 import statistics
 import sys
 import time
 
 from . import __version__, kernels
-from .cli import fail, run_cli
+from .cli import add_arch_option, check_arch, check_output, fail, run_cli
 from .config import ALGORITHMS, SimConfig
 from .experiments import scaled_layout
 from .kernels import codes
@@ -117,12 +116,7 @@ def scaling_populations(text: str) -> list[int]:
 def main(argv=None) -> int:
     p = argparse.ArgumentParser(prog="python -m opiga_ti.bench", description=__doc__.split("\n")[0])
     p.add_argument("--json", metavar="FILE", help="write the records as a JSON list")
-    p.add_argument(
-        "--arch",
-        default=os.environ.get("OPIGA_ARCH", "cpu"),
-        choices=("cpu", "cuda", "vulkan"),
-        help="default: $OPIGA_ARCH or cpu",
-    )
+    add_arch_option(p)
     p.add_argument("--trials", type=int, default=1000)
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per case")
     p.add_argument("--repeat", type=int, default=3)
@@ -135,6 +129,9 @@ def main(argv=None) -> int:
     p.add_argument("--scaling-steps", type=int, default=100, help="steps per scaling case")
     p.error = fail
     args = p.parse_args(argv)
+    check_arch(args.arch)
+    if args.json:
+        check_output(args.json, make_parents=False)  # before the cases, not after them
     if args.quick:
         args.trials, args.duration, args.repeat = 50, 10.0, 1
     if args.trials <= 0 or args.duration <= 0 or args.repeat <= 0:

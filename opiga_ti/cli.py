@@ -1,11 +1,18 @@
-"""Command-line plumbing: user errors become one line on stderr and exit code 2."""
+"""Command-line plumbing shared by every command: one-line errors with exit code 2, the
+`--arch` option, output paths checked before any work, a closed pipe ended quietly."""
 
 from __future__ import annotations
 
+import os
 import sys
+from pathlib import Path
 
 from .errors import ConfigError
-from .kernels import ArchUnavailable
+from .kernels import ARCHES, ArchUnavailable
+
+ARCH_ENV = "OPIGA_ARCH"
+EXIT_USAGE = 2
+EXIT_PIPE = 141  # 128 + SIGPIPE, as a C tool killed by a closed pipe reports
 
 
 class UsageError(Exception):
@@ -16,17 +23,67 @@ def fail(message: str):
     raise UsageError(message)
 
 
+def add_arch_option(parser) -> None:
+    """`--arch`, defaulting to $OPIGA_ARCH or cpu (checked by `check_arch`)."""
+    parser.add_argument(
+        "--arch",
+        default=os.environ.get(ARCH_ENV, "cpu"),
+        help=f"{', '.join(ARCHES)} (default: ${ARCH_ENV} or cpu)",
+    )
+
+
+def check_arch(arch: str) -> str:
+    if arch not in ARCHES:
+        source = f" (from ${ARCH_ENV})" if os.environ.get(ARCH_ENV) == arch else ""
+        fail(f"unknown arch {arch!r}{source}; choose one of {', '.join(ARCHES)}")
+    return arch
+
+
+def check_output(path, *, folder: bool = False, make_parents: bool = True) -> Path:
+    """Fail unless `path` can be written, before any work is done; creates nothing.
+
+    Args:
+        path: a file (or, with `folder`, a folder) the command will write.
+        folder: the path is a folder (its parents are made when it is written).
+        make_parents: missing parent folders will be made; if False they must exist.
+    """
+    path = Path(path)
+    if path.exists():
+        if folder != path.is_dir():
+            fail(f"{path} exists and is not a {'folder' if folder else 'file'}")
+        if not os.access(path, os.W_OK):
+            fail(f"{path} cannot be written")
+        return path
+    ancestor = path.parent
+    while not ancestor.exists():
+        if not make_parents:
+            fail(f"folder {path.parent} does not exist")
+        ancestor = ancestor.parent
+    if not ancestor.is_dir():
+        fail(f"{path} cannot be made: {ancestor} is not a folder")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        fail(f"{path} cannot be made: folder {ancestor} is not writable")
+    return path
+
+
 def run_cli(main, argv=None) -> int:
     """Call main(argv); user errors (bad config, flags, arch, unwritable paths) become one
-    'error: ...' line on stderr and exit 2."""
+    'error: ...' line on stderr and exit 2; a closed stdout ends quietly (exit 141)."""
     try:
-        return main(argv)
+        code = main(argv)
+        sys.stdout.flush()  # inside the try: a reader gone at exit is a closed pipe too
+        return code
     except (ConfigError, UsageError, ArchUnavailable) as exc:
         print(f"error: {exc}", file=sys.stderr)
-        return 2
+        return EXIT_USAGE
+    except BrokenPipeError:
+        # The reader went away (`| head`): no message, and no second error when Python
+        # flushes stdout at exit.
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_PIPE
     except OSError as exc:  # an output folder that cannot be written, a full disk, ...
         print(f"error: {exc.strerror or exc}: {exc.filename or ''}".rstrip(": "), file=sys.stderr)
-        return 2
+        return EXIT_USAGE
     except KeyboardInterrupt:
         print(
             "interrupted; finished chunks are kept, run the same command to resume", file=sys.stderr

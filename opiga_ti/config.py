@@ -8,12 +8,13 @@ Every length is in metres, every time in seconds, every speed in m/s.
 from __future__ import annotations
 
 import dataclasses
-import math
-import typing
 from dataclasses import dataclass, field
 
 from .errors import ConfigError
 from .layouts import ENVIRONMENTS, LayoutSpec
+from .values import Seed, Strict, merge
+
+__all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 
 ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
 SCHEDULES = ("auto", "fused", "per_step")
@@ -21,8 +22,10 @@ DEFAULT_LEARNING_TIME_S = {"rn": 20.0, "pl": 30.0, "urban": 50.0}
 
 
 @dataclass(frozen=True)
-class RobotConfig:
+class RobotConfig(Strict):
     """Khepera IV-like robot and its sensors."""
+
+    SECTION = "robot"
 
     radius_m: float = 0.0704
     top_speed_mps: float = 0.813
@@ -44,21 +47,25 @@ class RobotConfig:
 
 
 @dataclass(frozen=True)
-class CrwConfig:
+class CrwConfig(Strict):
+    SECTION = "crw"
     interval_s: float = 1.0
     p_ahead: float = 0.7  # left, right, back share the rest equally
 
 
 @dataclass(frozen=True)
-class LevyConfig:
+class LevyConfig(Strict):
+    SECTION = "levy"
     mu: float = 2.0
     min_run_m: float = 0.1
     max_run_m: float = 0.0  # 0: the arena side
 
 
 @dataclass(frozen=True)
-class OpigaConfig:
+class OpigaConfig(Strict):
     """Paper Algorithms 1-2, Table 1 ranges."""
+
+    SECTION = "opiga"
 
     learning_time_s: float = 0.0  # 0: the environment's default (RN 20, PL 30, Urban 50)
     strategy_duration_s: float = 25.6
@@ -79,7 +86,8 @@ class OpigaConfig:
 
 
 @dataclass(frozen=True)
-class LasConfig:
+class LasConfig(Strict):
+    SECTION = "las"
     cells_per_side: int = 5
     reward_a: float = 0.1
     penalty_b: float = 0.02
@@ -88,7 +96,8 @@ class LasConfig:
 
 
 @dataclass(frozen=True)
-class ScaamConfig:
+class ScaamConfig(Strict):
+    SECTION = "scaam"
     cells_per_side: int = 20
     half_life_s: float = 60.0
     mark_interval_s: float = 1.0
@@ -97,18 +106,18 @@ class ScaamConfig:
 
 
 @dataclass(frozen=True)
-class SimConfig:
+class SimConfig(Strict):
     """One batch of trials: environment, algorithm, population, duration, seeds."""
 
     env: str = "rn"
-    env_seed: int = 11
+    env_seed: Seed = 11
     regenerate_layout: bool = False  # a new layout per trial (seeded by the trial seed)
     algorithm: str = "crw"
     n_robots: int = 10
     n_trials: int = 20
     duration_s: float = 600.0
     dt_s: float = 0.032
-    seed: int = 0
+    seed: Seed = 0
     trace_every: int = 0  # steps between trace frames; 0 = no trace
     schedule: str = "auto"
     grid_cell_m: float = 0.01
@@ -124,6 +133,7 @@ class SimConfig:
     scaam: ScaamConfig = field(default_factory=ScaamConfig)
 
     def __post_init__(self):
+        super().__post_init__()
         validate(self)
 
     @property
@@ -145,22 +155,23 @@ def steps(seconds: float, dt_s: float) -> int:
 
 
 def _positive(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+    if not value > 0:
         raise ConfigError(f"{name} must be positive, got {value!r}")
 
 
 def _non_negative(name, value):
-    if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+    if not value >= 0:
         raise ConfigError(f"{name} must be >= 0, got {value!r}")
 
 
 def _probability(name, value):
-    if not (isinstance(value, (int, float)) and 0.0 <= value <= 1.0):
+    if not 0.0 <= value <= 1.0:
         raise ConfigError(f"{name} must lie in [0, 1], got {value!r}")
 
 
 def validate(c: SimConfig) -> None:
-    """Range checks across the whole config; raises ConfigError naming the field."""
+    """Range checks across the whole config (types are `values.Strict`'s); raises
+    ConfigError naming the field."""
     if c.env not in ENVIRONMENTS:
         raise ConfigError(f"unknown environment {c.env!r}; choose one of {', '.join(ENVIRONMENTS)}")
     if c.algorithm not in ALGORITHMS:
@@ -170,19 +181,21 @@ def validate(c: SimConfig) -> None:
     if c.schedule not in SCHEDULES:
         raise ConfigError(f"unknown schedule {c.schedule!r}; choose one of {', '.join(SCHEDULES)}")
     for name in ("n_robots", "n_trials"):
-        value = getattr(c, name)
-        if not isinstance(value, int) or isinstance(value, bool) or value <= 0:
-            raise ConfigError(f"{name} must be a positive integer, got {value!r}")
+        if getattr(c, name) <= 0:
+            raise ConfigError(f"{name} must be a positive integer, got {getattr(c, name)!r}")
+    if c.n_robots * c.n_trials >= 2**31:
+        raise ConfigError(
+            f"n_robots x n_trials must stay under 2**31, got {c.n_robots} x {c.n_trials}"
+        )
     for name in ("duration_s", "dt_s", "grid_cell_m"):
         _positive(name, getattr(c, name))
     if c.start not in ("nest", "spread"):
         raise ConfigError(f"start must be 'nest' or 'spread', got {c.start!r}")
     if c.spatial not in ("auto", "on", "off"):
         raise ConfigError(f"spatial must be 'auto', 'on' or 'off', got {c.spatial!r}")
-    if not isinstance(c.reorder_every, int) or c.reorder_every < 0:
-        raise ConfigError(f"reorder_every must be an integer >= 0, got {c.reorder_every!r}")
-    if not isinstance(c.trace_every, int) or c.trace_every < 0:
-        raise ConfigError(f"trace_every must be an integer >= 0, got {c.trace_every!r}")
+    for name in ("reorder_every", "trace_every"):
+        if getattr(c, name) < 0:
+            raise ConfigError(f"{name} must be an integer >= 0, got {getattr(c, name)!r}")
     r = c.robot
     for name in (
         "radius_m",
@@ -211,14 +224,14 @@ def validate(c: SimConfig) -> None:
     _positive("opiga.strategy_duration_s", g.strategy_duration_s)
     for name in ("speed_bits", "reward_bits", "penalty_bits", "threshold_bits"):
         bits = getattr(g, name)
-        if not isinstance(bits, int) or not 2 <= bits <= 30:
+        if not 2 <= bits <= 30:
             raise ConfigError(f"opiga.{name} must be an integer in 2..30, got {bits!r}")
     for name in ("speed_max", "reward_max", "penalty_max", "threshold_max"):
         _non_negative(f"opiga.{name}", getattr(g, name))
     _probability("opiga.mutation_rate", g.mutation_rate)
     _positive("opiga.boost", g.boost)
     _non_negative("opiga.pmf_step", g.pmf_step)
-    if not isinstance(c.las.cells_per_side, int) or c.las.cells_per_side < 2:
+    if c.las.cells_per_side < 2:
         raise ConfigError(
             f"las.cells_per_side must be an integer >= 2, got {c.las.cells_per_side!r}"
         )
@@ -226,64 +239,12 @@ def validate(c: SimConfig) -> None:
     _probability("las.penalty_b", c.las.penalty_b)
     _positive("las.dwell_s", c.las.dwell_s)
     _positive("las.travel_timeout_s", c.las.travel_timeout_s)
-    if not isinstance(c.scaam.cells_per_side, int) or c.scaam.cells_per_side < 2:
+    if c.scaam.cells_per_side < 2:
         raise ConfigError(
             f"scaam.cells_per_side must be an integer >= 2, got {c.scaam.cells_per_side!r}"
         )
     _positive("scaam.half_life_s", c.scaam.half_life_s)
     _positive("scaam.mark_interval_s", c.scaam.mark_interval_s)
-
-
-def _coerce(name: str, kind, value):
-    """Check a TOML/CLI value against a dataclass field's type."""
-    if typing.get_origin(kind) is tuple:
-        item = typing.get_args(kind)[0]
-        if not isinstance(value, (list, tuple)) or not value:
-            raise ConfigError(f"{name} must be a non-empty list, got {value!r}")
-        return tuple(_coerce(f"{name}[{k}]", item, v) for k, v in enumerate(value))
-    if kind in (float, "float"):
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ConfigError(f"{name} must be a number, got {value!r}")
-        return float(value)
-    if kind in (int, "int"):
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(f"{name} must be an integer, got {value!r}")
-        return value
-    if kind in (bool, "bool"):
-        if not isinstance(value, bool):
-            raise ConfigError(f"{name} must be true or false, got {value!r}")
-        return value
-    if kind in (str, "str"):
-        if not isinstance(value, str):
-            raise ConfigError(f"{name} must be a string, got {value!r}")
-        return value
-    raise ConfigError(f"{name} cannot be set from a config file")
-
-
-def merge(base, overrides: dict, prefix: str = ""):
-    """A copy of dataclass `base` with `overrides` (nested dicts for sections) applied.
-
-    Raises:
-        ConfigError: an unknown key, a section given a scalar, or a wrongly typed value.
-    """
-    if not isinstance(overrides, dict):
-        raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a table")
-    hints = typing.get_type_hints(type(base))
-    names = {f.name for f in dataclasses.fields(base)}
-    changes = {}
-    for key, value in overrides.items():
-        full = f"{prefix}{key}"
-        if key not in names:
-            raise ConfigError(f"unknown config key {full!r}")
-        current = getattr(base, key)
-        if dataclasses.is_dataclass(current):
-            changes[key] = merge(current, value, prefix=f"{full}.")
-        else:
-            changes[key] = _coerce(full, hints[key], value)
-    try:
-        return dataclasses.replace(base, **changes)
-    except TypeError as exc:  # pragma: no cover - guarded by the name check
-        raise ConfigError(str(exc)) from None
 
 
 def to_dict(c) -> dict:

@@ -24,11 +24,14 @@ from dataclasses import dataclass, field
 from .config import ALGORITHMS, DEFAULT_LEARNING_TIME_S, SimConfig
 from .errors import ConfigError
 from .layouts import ENVIRONMENTS
+from .values import Seed, Strict
 
 
 @dataclass(frozen=True)
-class SweepConfig:
+class SweepConfig(Strict):
     """Sizes of every experiment grid (the `[sweep]` table of a config file)."""
+
+    SECTION = "sweep"
 
     learning_times_s: tuple[float, ...] = (20, 30, 40, 50, 60, 70, 80, 90, 100, 110)
     learning_population: int = 10
@@ -37,7 +40,7 @@ class SweepConfig:
     comparison_trials: int = 50
     generalization_population: int = 15
     generalization_trials: int = 50
-    generalization_seeds: tuple[int, ...] = (11, 15)
+    generalization_seeds: tuple[Seed, ...] = (11, 15)
     behaviour_populations: tuple[int, ...] = (15, 10)
     behaviour_trials: int = 10
     encounter_population: int = 15
@@ -53,6 +56,7 @@ class SweepConfig:
     memory_budget_mb: float = 1024.0
 
     def __post_init__(self):
+        super().__post_init__()
         for name in ("envs", "algorithms"):
             allowed = ENVIRONMENTS if name == "envs" else ALGORITHMS
             bad = [v for v in getattr(self, name) if v not in allowed]
@@ -84,8 +88,9 @@ class SweepConfig:
             raise ConfigError(f"sweep.scaling_envs: choose from {ENVIRONMENTS}")
         if self.scaling_duration_s <= 0:
             raise ConfigError("sweep.scaling_duration_s must be positive")
-        if self.encounter_arena_side_m <= 0 or self.memory_budget_mb <= 0:
-            raise ConfigError("sweep.encounter_arena_side_m and memory_budget_mb must be positive")
+        for name in ("encounter_arena_side_m", "memory_budget_mb"):
+            if getattr(self, name) <= 0:
+                raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")
 
 
 @dataclass(frozen=True)

@@ -86,7 +86,8 @@ def load_run(run_dir) -> RunData:
     """Read every experiment of ``run_dir``; raise ConfigError if it holds none at all."""
     root = Path(run_dir)
     if not root.is_dir():
-        raise ConfigError(f"run directory {root} does not exist")
+        what = "is not a folder" if root.exists() else "does not exist"
+        raise ConfigError(f"run directory {root} {what}")
     if not any((root / name).is_dir() for name in (*EXPERIMENTS, "scaling")):
         raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
     data = RunData(root)
@@ -104,13 +105,34 @@ def load_run(run_dir) -> RunData:
             data.missing[name] = "no readable manifest.json"
         elif manifest.get("status") != "complete":
             data.missing[name] = f"manifest status {manifest.get('status')!r}, not complete"
-        elif not (folder / "trials.parquet").is_file():
-            data.missing[name] = "no trials.parquet"
+        elif not isinstance(manifest.get("rows"), dict):
+            data.missing[name] = "manifest without row counts (an older sweep); run it again"
         else:
-            data.trials[name] = pd.read_parquet(folder / "trials.parquet")
-            if (folder / "generations.parquet").is_file():
-                data.generations[name] = pd.read_parquet(folder / "generations.parquet")
+            tables = _read_checked(folder, manifest["rows"])
+            data.trials[name] = tables["trials"]
+            if "generations" in tables:
+                data.generations[name] = tables["generations"]
     return data
+
+
+def _read_checked(folder: Path, rows: dict) -> dict[str, pd.DataFrame]:
+    """The tables a complete manifest lists, each holding the rows it says; else ConfigError."""
+    tables = {}
+    for table in ("trials", "generations"):
+        if table not in rows and table != "trials":
+            continue
+        path = folder / f"{table}.parquet"
+        if not path.is_file():
+            raise ConfigError(
+                f"{path} is missing though its manifest says complete; rerun the sweep"
+            )
+        tables[table] = pd.read_parquet(path)
+        if len(tables[table]) != rows.get(table):
+            raise ConfigError(
+                f"{path} holds {len(tables[table])} rows, its manifest says {rows.get(table)}: "
+                "the run is damaged; rerun the sweep"
+            )
+    return tables
 
 
 # ----------------------------------------------------------------------------- drawing helpers

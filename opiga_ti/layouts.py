@@ -32,6 +32,7 @@ from pathlib import Path
 import numpy as np
 
 from opiga_ti.errors import ConfigError
+from opiga_ti.values import Strict, seed_value
 
 ENVIRONMENTS = ("rn", "pl", "urban")
 _ENV_CODE = {"rn": 1, "pl": 2, "urban": 3}  # second word of the layout's SeedSequence
@@ -42,8 +43,10 @@ _FILL_SPREAD = 0.25  # building size fraction is uniform in building_fill +- thi
 
 
 @dataclass(frozen=True)
-class LayoutSpec:
+class LayoutSpec(Strict):
     """Settings a layout is generated from; lengths in metres. Ranges are checked on creation."""
+
+    SECTION = "layout"
 
     side_m: float = 2.0
     nest_radius_m: float = 0.25
@@ -60,16 +63,11 @@ class LayoutSpec:
     nest_clear_m: float = 0.15
 
     def __post_init__(self):
-        def bad(name, need):
-            return ConfigError(f"layout spec: {name} must be {need}, got {getattr(self, name)!r}")
+        super().__post_init__()
 
-        for f in fields(self):
-            v = getattr(self, f.name)
-            allowed = (
-                (int, np.integer) if f.type == "int" else (int, float, np.integer, np.floating)
-            )
-            if isinstance(v, bool) or not isinstance(v, allowed) or not math.isfinite(v):
-                raise bad(f.name, "an integer" if f.type == "int" else "a finite number")
+        def bad(name, need):
+            return ConfigError(f"layout.{name} must be {need}, got {getattr(self, name)!r}")
+
         rules = {
             "side_m": (self.side_m > 0, "> 0"),
             "nest_radius_m": (0 < 2 * self.nest_radius_m < self.side_m, "in (0, side_m / 2)"),
@@ -93,8 +91,7 @@ def _check_env(env, env_seed) -> None:
     """Raise ConfigError unless ``env`` is known and ``env_seed`` is a non-negative integer."""
     if env not in ENVIRONMENTS:
         raise ConfigError(f"unknown environment {env!r}; choose one of {ENVIRONMENTS}")
-    if isinstance(env_seed, bool) or not isinstance(env_seed, int | np.integer) or env_seed < 0:
-        raise ConfigError(f"env_seed must be a non-negative integer, got {env_seed!r}")
+    seed_value("env_seed", env_seed)
 
 
 @dataclass(frozen=True, eq=False)
@@ -146,6 +143,42 @@ class Layout:
         object.__setattr__(self, "env_seed", int(self.env_seed))
         for name in ("side_m", "nest_radius_m", "object_radius_m"):
             object.__setattr__(self, name, float(getattr(self, name)))
+        self._check_geometry()
+
+    def _check_geometry(self) -> None:
+        """Raise ConfigError unless the nest, buildings and objects fit the arena: every
+        object inside the walls by its radius, outside every building and the nest."""
+        side, r = self.side_m, self.object_radius_m
+        values = [side, self.nest_radius_m, r, *self.nest_xy]
+        arrays = (self.buildings, self.objects)
+        if not (all(map(math.isfinite, values)) and all(np.isfinite(a).all() for a in arrays)):
+            raise ConfigError("layout: every length and coordinate must be a finite number")
+        if not (side > 0 and self.nest_radius_m > 0 and r > 0):
+            raise ConfigError("layout: side_m, nest_radius_m and object_radius_m must be > 0")
+        (nx, ny), nest_r = self.nest_xy, self.nest_radius_m
+        if min(nx, ny) < nest_r or max(nx, ny) > side - nest_r:
+            raise ConfigError(f"layout: the nest disc at {self.nest_xy} leaves the arena")
+        b = self.buildings
+        flat = (b[:, 0] >= b[:, 2]) | (b[:, 1] >= b[:, 3])
+        if flat.any() or (b < 0).any() or (b > side).any():
+            raise ConfigError("layout: every building must be x0 < x1, y0 < y1 inside the arena")
+        o = self.objects
+
+        def refuse(k, what):
+            raise ConfigError(f"layout: object {k} at ({o[k, 0]:g}, {o[k, 1]:g}) {what}")
+
+        outside = ((o < r) | (o > side - r)).any(axis=1)
+        if outside.any():
+            refuse(int(np.argmax(outside)), "is not inside the arena")
+        if len(b) and len(o):
+            inside = (_rect_dist(o, b) < r).any(axis=1)
+            if inside.any():
+                refuse(int(np.argmax(inside)), "overlaps a building")
+            if (_rect_dist(np.array([self.nest_xy]), b) < nest_r).any():
+                raise ConfigError("layout: a building overlaps the nest")
+        in_nest = np.hypot(o[:, 0] - nx, o[:, 1] - ny) <= nest_r + r
+        if in_nest.any():
+            refuse(int(np.argmax(in_nest)), "lies in the nest")
 
     def same_as(self, other: Layout) -> bool:
         """True if every field is equal (arrays compared with ``np.array_equal``)."""

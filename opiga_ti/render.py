@@ -22,7 +22,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 from tqdm import tqdm
 
-from .cli import fail, run_cli
+from .cli import add_arch_option, check_arch, check_output, fail, run_cli
 from .config import ALGORITHMS, SimConfig, steps
 from .errors import ConfigError
 from .layouts import ENVIRONMENTS, Layout
@@ -183,8 +183,9 @@ def main(argv=None) -> int:
     p.add_argument("--every", type=int, help=f"steps between frames (default: ~{FRAME_S} s)")
     p.add_argument("--max-frames", type=int, default=600)
     p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
-    p.add_argument("--arch", default="cpu", choices=("cpu", "cuda", "vulkan"))
+    add_arch_option(p)
     a = p.parse_args(argv)
+    check_arch(a.arch)
     if a.every is not None and a.every <= 0:
         fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"
     config = SimConfig(
@@ -196,7 +197,7 @@ def main(argv=None) -> int:
         seed=a.seed,
         env_seed=a.env_seed,
     )
-    out = a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif"
+    out = check_output(a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif")
     path = render_trial(config, out, fps=a.fps, every=a.every, max_frames=a.max_frames, arch=a.arch)
     print(f"wrote {path}")
     return 0

@@ -19,6 +19,7 @@ from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout, generate_layout
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
+from .values import convert, seed_array
 
 codes = kernels.codes
 _S_START_HEADING = 900
@@ -359,12 +360,18 @@ def prepare(
     Returns:
         (batch, controller): the Batch (with `.world` and `.layouts`) and the started controller.
     """
-    kernels.init(arch, threads)
+    if not isinstance(config, SimConfig):
+        raise ConfigError(f"config must be a SimConfig, got {type(config).__name__}")
+    if arch not in kernels.ARCHES:
+        raise ConfigError(f"unknown arch {arch!r}; choose one of {', '.join(kernels.ARCHES)}")
+    if threads is not None:
+        threads = convert("threads", int, threads)
+        if threads < 1:
+            raise ConfigError(f"threads must be >= 1, got {threads}")
     if seeds is None:
         seeds = trial_seeds(config.seed, (), config.n_trials)
-    seeds = np.asarray(seeds, dtype=np.uint32)
-    if seeds.shape != (config.n_trials,):
-        raise ConfigError(f"expected {config.n_trials} trial seeds, got {seeds.shape}")
+    seeds = seed_array(seeds, config.n_trials)
+    kernels.init(arch, threads)
     controller = REGISTRY[config.algorithm](config)
     if layouts is None:
         layouts = make_layouts(config, seeds)

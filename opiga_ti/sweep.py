@@ -27,7 +27,7 @@ import numpy as np
 import pandas as pd
 
 from . import __version__, kernels
-from .cli import fail, run_cli
+from .cli import add_arch_option, check_arch, check_output, fail, run_cli
 from .config import SimConfig, merge, to_dict
 from .errors import ConfigError
 from .experiments import (
@@ -87,11 +87,16 @@ def git_revision() -> str:
 # ---------------------------------------------------------------- chunks
 @dataclasses.dataclass
 class Chunk:
-    """Trials of several cells that run in one world."""
+    """Trials of several cells that run in one world.
+
+    `name` holds letters, digits and dashes only, so `<name>.<table>.parquet` can never
+    be cut at a dot; `source` names the chunk whose end states this one starts from.
+    """
 
     name: str
     cells: list  # of (Cell, first trial index within the cell, n trials)
     config: SimConfig
+    source: str | None = None
 
     @property
     def n_trials(self) -> int:
@@ -114,6 +119,20 @@ def cell_key(cell: Cell) -> tuple:
         int(round(cell.arena_side_m * 1000)),
         string_key(cell.phase),
     )
+
+
+def chunk_name(alg, n, side, phase, scale, duration, piece: int) -> str:
+    """A chunk's file stem: readable, free of dots, and distinct for every group key
+    (the digest covers the exact side, scale and duration that the rounded parts hide)."""
+    exact = repr((alg, n, float(side), phase, float(scale), duration)).encode()
+    digest = hashlib.sha256(exact).hexdigest()[:8]
+    return f"{alg}-n{n}-side{round(side * 1000)}mm-{phase}-{digest}-{piece}"
+
+
+def chunk_file(out: Path, name: str, table: str) -> Path:
+    """Where a chunk's `table` ("trials", "generations", "trace", "state") is written."""
+    suffix = "npz" if table == "state" else "parquet"
+    return out / "chunks" / f"{name}.{table}.{suffix}"
 
 
 def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
@@ -157,10 +176,34 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
                     current, used = [], 0
         if current:
             pieces.append(current)
+        start_from = members[0].start_from_phase
         for k, piece in enumerate(pieces):
-            name = f"{alg}-n{n}-side{side:g}-{phase}-{k}"
-            chunks.append(Chunk(name, piece, config.replace(n_trials=sum(p[2] for p in piece))))
+            name = chunk_name(alg, n, side, phase, scale, duration, k)
+            source = start_from and chunk_name(alg, n, side, start_from, scale, duration, k)
+            config_k = config.replace(n_trials=sum(p[2] for p in piece))
+            chunks.append(Chunk(name, piece, config_k, source))
+    names = [c.name for c in chunks]
+    if len(set(names)) != len(names):  # pragma: no cover - the digest makes this a bug
+        raise RuntimeError(f"chunk names collide: {sorted(names)}")
     return chunks
+
+
+def planned_rows(chunk: Chunk, trace_every: int) -> dict[str, int]:
+    """Rows each of the chunk's tables must hold: one per trial; OPI-GA, one per robot
+    and generation record (each generation boundary and the end); with a trace, one per
+    robot and frame (step 0, every `trace_every` steps, the end)."""
+    config = chunk.config
+    n_steps, robots = config.n_steps, config.n_robots
+    rows = {"trials": chunk.n_trials}
+    if config.algorithm == "opiga":
+        rows["generations"] = 0
+        for cell, _, n in chunk.cells:
+            every = max(1, round(cell.learning_time_s / config.dt_s))
+            rows["generations"] += n * robots * (len(range(every, n_steps, every)) + 1)
+    if trace_every:
+        frames = len(range(trace_every, n_steps, trace_every)) + 2
+        rows["trace"] = chunk.n_trials * robots * frames
+    return rows
 
 
 # Columns that name a trial's grid cell, copied onto its per-robot tables.
@@ -198,11 +241,8 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
         learning += [cell.learning_time_s] * n
         trial_in_cell += list(range(first, first + n))
     initial = None
-    start_from = chunk.cells[0][0].start_from_phase
-    if start_from is not None:
-        source = (
-            out / "chunks" / f"{chunk.name.replace(chunk.cells[0][0].phase, start_from)}.state.npz"
-        )
+    if chunk.source is not None:
+        source = chunk_file(out, chunk.source, "state")
         if not source.exists():
             raise ConfigError(f"missing end states {source.name} for {chunk.name}")
         with np.load(source) as data:
@@ -228,20 +268,19 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
     trials = pd.concat([labels, result.trials.drop(columns=["trial"])], axis=1)
     trials["throughput_robot_steps_per_s"] = result.timing["robot_steps"] / result.timing["total_s"]
     trials = trials.rename(columns={"trial_index": "trial"})
-    base = out / "chunks" / chunk.name
     if result.generations is not None:
         gen = _with_grid_keys(trials, result.generations, [*GRID_KEYS, "seed"])
-        write_parquet(gen, base.with_suffix(".generations.parquet"))
+        write_parquet(gen, chunk_file(out, chunk.name, "generations"))
     if result.trace is not None:
         tr = _with_grid_keys(trials, result.trace, GRID_KEYS)
-        write_parquet(tr, base.with_suffix(".trace.parquet"))
+        write_parquet(tr, chunk_file(out, chunk.name, "trace"))
     if any(c.phase != "main" and c.start_from_phase is None for c, _, _ in chunk.cells):
         # A phase others start from: keep its end states (empty for memoryless controllers).
         def save_state(p):
             with open(p, "wb") as fh:
                 np.savez(fh, **result.end_state)
 
-        write_atomic(base.with_suffix(".state.npz"), save_state)
+        write_atomic(chunk_file(out, chunk.name, "state"), save_state)
     for layout in result.layouts:
         path = out / "layouts" / f"{layout.env}-{layout.env_seed}.json"
         if not path.exists():
@@ -250,8 +289,20 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
     trials["chunk"] = chunk.name
     trials["chunk_wall_s"] = wall
     # The trials table is written last: its presence marks the chunk finished.
-    write_parquet(trials.drop(columns=["batch_trial"]), base.with_suffix(".trials.parquet"))
+    write_parquet(trials.drop(columns=["batch_trial"]), chunk_file(out, chunk.name, "trials"))
     return wall
+
+
+# Top-level config keys that the grids set per cell: refused in a sweep config, left out of
+# the manifest's config, with where to set them instead.
+GRID_SET_KEYS = {
+    "env": "the grids set it per cell; list environments in [sweep] envs or scaling_envs",
+    "algorithm": "the grids set it per cell; list them in [sweep] algorithms or scaling_algorithms",
+    "n_robots": "the grids set it per cell; use the [sweep] *_population(s) keys",
+    "n_trials": "the grids set it per cell; use the [sweep] *_trials keys or --trials",
+    "trace_every": "use --trace-every",
+    "regenerate_layout": "every cell runs on the layout of its env_seed",
+}
 
 
 def _fingerprint(resolved: dict) -> str:
@@ -260,18 +311,77 @@ def _fingerprint(resolved: dict) -> str:
     ]
 
 
+def resolved_config(name: str, base: SimConfig, sweep: SweepConfig, cells, trace_every) -> dict:
+    """The values one experiment runs with: the shared config without the keys its grid
+    sets, the grid sizes, and every cell as run."""
+    sim = {k: v for k, v in to_dict(base).items() if k not in GRID_SET_KEYS}
+    return {
+        "experiment": name,
+        "sim": sim,
+        "sweep": dataclasses.asdict(sweep),
+        "trace_every": trace_every,
+        "cells": [dataclasses.asdict(c) for c in cells],
+    }
+
+
+def assemble(out: Path, chunks: list[Chunk], trace_every: int) -> dict[str, pd.DataFrame]:
+    """Every chunk's tables, in plan order, each checked against `planned_rows`.
+
+    Raises:
+        ConfigError: a chunk table is missing or holds another number of rows than planned.
+    """
+    parts: dict[str, list] = {}
+    for chunk in chunks:
+        for table, rows in planned_rows(chunk, trace_every).items():
+            path = chunk_file(out, chunk.name, table)
+            if not path.is_file():
+                raise ConfigError(f"{path} is missing; run the same command again to redo it")
+            df = pd.read_parquet(path)
+            if len(df) != rows:
+                raise ConfigError(
+                    f"{path} holds {len(df)} rows where the plan needs {rows}; "
+                    "delete it and run the same command again"
+                )
+            parts.setdefault(table, []).append(df)
+    return {table: pd.concat(dfs, ignore_index=True) for table, dfs in parts.items()}
+
+
+SORT_KEYS = ["experiment", "phase", "env", "algorithm", "population", "learning_time_s", "trial"]
+TIMING_COLUMNS = ["chunk", "chunk_wall_s", "throughput_robot_steps_per_s"]
+
+
+def write_tables(out: Path, tables: dict[str, pd.DataFrame]) -> dict[str, int]:
+    """Write an experiment's tables sorted in grid order; returns their row counts."""
+    rows = {}
+    for kind, df in tables.items():
+        extra = {"trials": [], "generations": ["generation", "robot"], "trace": ["step", "robot"]}
+        df = df.sort_values(SORT_KEYS + extra[kind], kind="stable").reset_index(drop=True)
+        if kind == "trials":
+            write_parquet(df.drop(columns=TIMING_COLUMNS), out / "trials.parquet")
+            # Timings differ between runs; they live apart from the results.
+            timing = df.groupby(["chunk", "algorithm", "population"], as_index=False).agg(
+                trials=("trial", "size"),
+                chunk_wall_s=("chunk_wall_s", "first"),
+                throughput_robot_steps_per_s=("throughput_robot_steps_per_s", "first"),
+            )
+            write_parquet(timing, out / "timing.parquet")
+        else:
+            write_parquet(df, out / f"{kind}.parquet")
+        rows[kind] = len(df)
+    return rows
+
+
 def run_experiment(
     name, base, sweep, out_root: Path, arch, trace_every, force, bar, preset_name="custom"
 ) -> dict:
-    """Run (or resume) one experiment; returns its manifest."""
+    """Run (or resume) one experiment; returns its manifest.
+
+    The manifest says `complete` only once every table holds the rows the plan needs
+    (`rows` in the manifest); until then it says `running`.
+    """
     exp = build(name, base, sweep)
     out = out_root / name
-    resolved = {
-        "experiment": name,
-        "sim": to_dict(base),
-        "sweep": dataclasses.asdict(sweep),
-        "trace_every": trace_every,
-    }
+    resolved = resolved_config(name, base, sweep, exp.cells, trace_every)
     fingerprint = _fingerprint(resolved)
     manifest_path = out / "manifest.json"
     if manifest_path.exists():
@@ -303,58 +413,25 @@ def run_experiment(
     }
     write_json(manifest, manifest_path)
     chunks = plan_chunks(exp.cells, base, sweep.memory_budget_mb)
-    # Chunks that others start from run first (generalization: seed 11 before 15).
-    chunks.sort(key=lambda c: c.cells[0][0].start_from_phase is not None)
     t0 = time.perf_counter()
-    for chunk in chunks:
-        done = out / "chunks" / f"{chunk.name}.trials.parquet"
-        if done.exists():
+    # Chunks that others start from run first (generalization: seed 11 before 15).
+    for chunk in sorted(chunks, key=lambda c: c.source is not None):
+        if chunk_file(out, chunk.name, "trials").exists():
             bar.update(chunk.robot_steps)
             continue
         bar.set_postfix_str(f"{name}: {chunk.name}")
         run_chunk(chunk, out, arch, trace_every, bar.update)
     wall = time.perf_counter() - t0
-    order = {c.name: k for k, c in enumerate(plan_chunks(exp.cells, base, sweep.memory_budget_mb))}
-    tables = {}
-    for kind in ("trials", "generations", "trace"):
-        parts = sorted(
-            (out / "chunks").glob(f"*.{kind}.parquet"),
-            key=lambda p: order.get(p.name.split(".")[0], 1 << 30),
-        )
-        if parts:
-            df = pd.concat([pd.read_parquet(p) for p in parts], ignore_index=True)
-            sort = [
-                "experiment",
-                "phase",
-                "env",
-                "algorithm",
-                "population",
-                "learning_time_s",
-                "trial",
-            ]
-            if kind == "trials":
-                df = df.sort_values(sort, kind="stable").reset_index(drop=True)
-                tables[kind] = df
-                timing_cols = ["chunk", "chunk_wall_s", "throughput_robot_steps_per_s"]
-                write_parquet(df.drop(columns=timing_cols), out / "trials.parquet")
-                # Timings differ between runs; they live apart from the results.
-                timing = df.groupby(["chunk", "algorithm", "population"], as_index=False).agg(
-                    trials=("trial", "size"),
-                    chunk_wall_s=("chunk_wall_s", "first"),
-                    throughput_robot_steps_per_s=("throughput_robot_steps_per_s", "first"),
-                )
-                write_parquet(timing, out / "timing.parquet")
-            else:
-                extra = ["generation", "robot"] if kind == "generations" else ["step", "robot"]
-                df = df.sort_values(sort + extra, kind="stable").reset_index(drop=True)
-                write_parquet(df, out / f"{kind}.parquet")
-    trials = tables.get("trials")
+    tables = assemble(out, chunks, trace_every)
+    rows = write_tables(out, tables)
+    trials = tables["trials"]
     manifest.update(
         status="complete",
         finished=datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        rows=rows,
         wall_s_this_run=round(wall, 3),
         chunk_wall_s_total=round(float(trials.groupby("chunk")["chunk_wall_s"].first().sum()), 3),
-        chunks=len(order),
+        chunks=len(chunks),
         trials=int(len(trials)),
         robot_steps=int((trials["population"] * np.rint(trials["duration_s"] / base.dt_s)).sum()),
         robot_steps_per_s_median=float(
@@ -367,13 +444,23 @@ def run_experiment(
 
 
 def load_config_file(path: str, base: SimConfig, sweep: SweepConfig):
-    """Apply a TOML file: top-level keys and tables override SimConfig, `[sweep]` the grids."""
+    """Apply a TOML file: top-level keys and tables override SimConfig, `[sweep]` the grids.
+
+    Raises:
+        ConfigError: unreadable or invalid TOML, an unknown key, a bad value, or a key
+            the grids set per cell (`GRID_SET_KEYS`).
+    """
     try:
         data = tomllib.loads(Path(path).read_text())
     except FileNotFoundError:
         raise ConfigError(f"config file {path} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"config file {path} cannot be read: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    for key, reason in GRID_SET_KEYS.items():
+        if key in data:
+            raise ConfigError(f"config key {key!r} is not used by a sweep: {reason}")
     sweep_part = data.pop("sweep", {})
     return merge(base, data), merge(sweep, sweep_part, prefix="sweep.")
 
@@ -391,14 +478,10 @@ def parse_args(argv):
     )
     p.add_argument("--preset", default="paper", help=f"grid sizes: {', '.join(PRESETS)}")
     p.add_argument("--trials", type=int, help="trials per grid cell, for every experiment")
-    p.add_argument("--seed", type=int, default=0, help="root seed (default 0)")
+    p.add_argument("--seed", type=int, help="root seed (default: the config file's, else 0)")
     p.add_argument("--out", help="output folder (default runs/<preset>)")
     p.add_argument("--config", metavar="FILE.toml", help="override any config field")
-    p.add_argument(
-        "--arch",
-        default=os.environ.get("OPIGA_ARCH", "cpu"),
-        help="cpu, cuda or vulkan (default: $OPIGA_ARCH or cpu)",
-    )
+    add_arch_option(p)
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
     p.add_argument("--force", action="store_true", help="replace results of another config")
     p.add_argument(
@@ -430,8 +513,7 @@ def main(argv=None) -> int:
                 f"{exp.description}"
             )
         return 0
-    if args.arch not in kernels.ARCHES:
-        fail(f"unknown arch {args.arch!r}; choose one of {', '.join(kernels.ARCHES)}")
+    check_arch(args.arch)
     if args.trials is not None and args.trials <= 0:
         fail(f"--trials must be positive, got {args.trials}")
     if args.trace_every < 0:
@@ -442,7 +524,9 @@ def main(argv=None) -> int:
             fail(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
     if args.config:
         base, sweep = load_config_file(args.config, base, sweep)
-    base = base.replace(seed=args.seed)
+    # A flag given on the command line wins over the config file; one not given leaves it.
+    if args.seed is not None:
+        base = base.replace(seed=args.seed)
     if args.trials is not None:
         sweep = dataclasses.replace(
             sweep,
@@ -450,7 +534,7 @@ def main(argv=None) -> int:
                 f.name: args.trials for f in dataclasses.fields(sweep) if f.name.endswith("_trials")
             },
         )
-    out = Path(args.out or f"runs/{args.preset}")
+    out = check_output(args.out or f"runs/{args.preset}", folder=True)
     kernels.init(args.arch)
     from tqdm import tqdm
 

@@ -162,6 +162,7 @@ def make_run(root, n_trials=4, seed=0):
             "status": "complete",
             "git_revision": "abc1234",
             "trials": len(trials),
+            "rows": {"trials": len(trials), "generations": len(g)},
             "resolved_config": {"sim": {"duration_s": DURATION_S}, "sweep": {}},
         }
         (folder / "manifest.json").write_text(json.dumps(manifest))

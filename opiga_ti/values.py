@@ -1,0 +1,140 @@
+"""One strict conversion for every config value, whether it comes from TOML, a CLI flag or Python.
+
+Every config dataclass (`SimConfig` and its sections, `LayoutSpec`, `SweepConfig`) derives
+from `Strict`, whose `__post_init__` converts each field to its annotated type:
+
+| annotation    | accepted                                   | refused                          |
+| ------------- | ------------------------------------------ | -------------------------------- |
+| `int`         | int, numpy integer, in -2**31 .. 2**32 - 1  | bool, float (even 10.0), text    |
+| `Seed`        | int, numpy integer, in 0 .. 2**32 - 1      | the same, and negatives          |
+| `float`       | int, float, numpy integer or float         | bool, NaN, +-inf, text           |
+| `bool`        | bool, numpy bool                           | 0, 1, "true"                     |
+| `str`         | str                                        | anything else                    |
+| `tuple[T, ...]` | a non-empty list, tuple or 1-D array of T | an empty one, a scalar           |
+| a section     | an instance, or a dict of its keys         | unknown keys, anything else      |
+
+Values are stored as plain Python types, so `n_robots=np.int64(10)` and `n_robots=10` give
+equal configs. A refusal is a `ConfigError` naming the field (`levy.mu must be a finite
+number, got nan`).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import numbers
+import typing
+
+import numpy as np
+
+from .errors import ConfigError
+
+SEED_LIMIT = 2**32
+Seed = typing.NewType("Seed", int)  # annotation of a seed field: an integer in 0 .. 2**32 - 1
+
+
+def convert(name: str, kind, value):
+    """`value` as the type `kind` (a field annotation), or ConfigError naming `name`."""
+    origin = typing.get_origin(kind)
+    if origin is tuple:
+        item = typing.get_args(kind)[0]
+        if isinstance(value, np.ndarray):
+            value = value.tolist() if value.ndim == 1 else value
+        if not isinstance(value, (list, tuple)) or not value:
+            raise ConfigError(f"{name} must be a non-empty list, got {value!r}")
+        return tuple(convert(f"{name}[{k}]", item, v) for k, v in enumerate(value))
+    if dataclasses.is_dataclass(kind):
+        if isinstance(value, kind):
+            return value
+        if isinstance(value, dict):
+            return merge(kind(), value, prefix=f"{name}.")
+        raise ConfigError(f"{name} must be a table of its settings, got {value!r}")
+    if kind is Seed:
+        return seed_value(name, value)
+    if kind is bool:
+        if not isinstance(value, (bool, np.bool_)):
+            raise ConfigError(f"{name} must be true or false, got {value!r}")
+        return bool(value)
+    if kind is int:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+            raise ConfigError(f"{name} must be an integer, got {value!r}")
+        value = int(value)
+        if not -(2**31) <= value < SEED_LIMIT:
+            raise ConfigError(f"{name} must fit in 32 bits, got {value}")
+        return value
+    if kind is float:
+        if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+            raise ConfigError(f"{name} must be a number, got {value!r}")
+        try:
+            value = float(value)
+        except OverflowError:
+            value = math.inf
+        if not math.isfinite(value):
+            raise ConfigError(f"{name} must be a finite number, got {value!r}")
+        return value
+    if kind is str:
+        if not isinstance(value, str):
+            raise ConfigError(f"{name} must be a string, got {value!r}")
+        return str(value)
+    raise ConfigError(f"{name} cannot be set from a config")  # pragma: no cover
+
+
+def seed_value(name: str, value) -> int:
+    """A seed: an integer in 0 .. 2**32 - 1."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise ConfigError(f"{name} must be an integer, got {value!r}")
+    if not 0 <= int(value) < SEED_LIMIT:
+        raise ConfigError(f"{name} must lie in 0 .. 2**32 - 1, got {value}")
+    return int(value)
+
+
+def seed_array(values, n: int) -> np.ndarray:
+    """(n,) uint32 trial seeds from a list or array of integers in 0 .. 2**32 - 1."""
+    if isinstance(values, np.ndarray) and values.dtype.kind in "iu":
+        items = values.tolist()
+    elif isinstance(values, (list, tuple, np.ndarray)):
+        items = list(values)
+    else:
+        raise ConfigError(f"seeds must be a list of {n} integers, got {values!r}")
+    if len(items) != n or (isinstance(values, np.ndarray) and values.ndim != 1):
+        raise ConfigError(f"expected {n} trial seeds, got {np.shape(values)}")
+    return np.array([seed_value(f"seeds[{k}]", v) for k, v in enumerate(items)], dtype=np.uint32)
+
+
+class Strict:
+    """Mixin for frozen config dataclasses: converts every field on creation.
+
+    `SECTION` prefixes field names in errors ("robot" gives "robot.radius_m").
+    """
+
+    SECTION: typing.ClassVar[str] = ""
+
+    def __post_init__(self):
+        hints = typing.get_type_hints(type(self))
+        prefix = f"{self.SECTION}." if self.SECTION else ""
+        for f in dataclasses.fields(self):
+            value = convert(f"{prefix}{f.name}", hints[f.name], getattr(self, f.name))
+            object.__setattr__(self, f.name, value)
+
+
+def merge(base, overrides: dict, prefix: str = ""):
+    """A copy of dataclass `base` with `overrides` (nested dicts for sections) applied.
+
+    Raises:
+        ConfigError: an unknown key, a section given a scalar, or a value the strict
+            conversion refuses.
+    """
+    if not isinstance(overrides, dict):
+        raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a table")
+    names = {f.name for f in dataclasses.fields(base)}
+    changes = {}
+    for key, value in overrides.items():
+        full = f"{prefix}{key}"
+        if key not in names:
+            raise ConfigError(f"unknown config key {full!r}")
+        current = getattr(base, key)
+        if dataclasses.is_dataclass(current):
+            changes[key] = merge(current, value, prefix=f"{full}.")
+        else:
+            changes[key] = value
+    return dataclasses.replace(base, **changes)

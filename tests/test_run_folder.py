@@ -1,0 +1,191 @@
+"""Run folders never lose a row: chunk names, planned row counts, resuming after a kill at
+any point, and figures refusing a run whose tables do not match its manifest."""
+
+import json
+import tempfile
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from opiga_ti import figures, sweep
+from opiga_ti.cli import run_cli
+from opiga_ti.config import SimConfig
+from opiga_ti.experiments import EXPERIMENTS, Cell
+
+# Every experiment, small, with a memory budget so tiny that every trial is a chunk of its own.
+SPLIT = """
+duration_s = 8.0
+[layout]
+n_objects = 8
+[sweep]
+memory_budget_mb = 0.01
+algorithms = ["opiga", "crw"]
+envs = ["rn", "urban"]
+learning_times_s = [3.0, 5.0]
+learning_population = 4
+learning_trials = 2
+comparison_populations = [4]
+comparison_trials = 2
+generalization_population = 4
+generalization_trials = 2
+behaviour_populations = [4]
+behaviour_trials = 2
+encounter_population = 4
+encounter_trials = 3
+scaling_populations = [4, 15]
+scaling_trials = 2
+scaling_duration_s = 3.0
+scaling_envs = ["rn"]
+"""
+TABLES = ("trials", "generations", "trace")
+
+
+def _sweep(out: Path, config: Path, *names: str, trace_every: int = 40) -> int:
+    args = [arg for name in names for arg in ("--experiment", name)]
+    args += ["--config", str(config), "--out", str(out), "--trace-every", str(trace_every)]
+    return run_cli(sweep.main, ["--no-progress", "--no-figures", *args])
+
+
+def _tables(folder: Path) -> dict[str, pd.DataFrame]:
+    return {t: pd.read_parquet(folder / f"{t}.parquet") for t in TABLES}
+
+
+@pytest.fixture(scope="module")
+def split_run(tmp_path_factory):
+    """Every experiment run once with split chunks: (config path, run folder)."""
+    root = tmp_path_factory.mktemp("split")
+    config = root / "split.toml"
+    config.write_text(SPLIT)
+    assert _sweep(root / "whole", config, *EXPERIMENTS) == 0
+    return config, root / "whole"
+
+
+@pytest.mark.parametrize("name", EXPERIMENTS)
+def test_split_chunks_give_every_planned_row(split_run, name):
+    config, run = split_run
+    base, grid = sweep.load_config_file(config, *sweep.preset("paper"))
+    cells = sweep.build(name, base, grid).cells
+    trials = pd.read_parquet(run / name / "trials.parquet")
+    assert len(trials) == sum(c.n_trials for c in cells)
+    # Every (cell, trial) once: no chunk overwrote another.
+    keys = ["phase", "algorithm", "env", "population", "learning_time_s", "trial"]
+    assert not trials.duplicated(keys).any()
+    chunks = sweep.plan_chunks(cells, base, grid.memory_budget_mb)
+    assert len(chunks) == len(trials)  # the budget split every trial into its own chunk
+    manifest = json.loads((run / name / "manifest.json").read_text())
+    assert manifest["status"] == "complete"
+    for table, rows in manifest["rows"].items():
+        assert len(pd.read_parquet(run / name / f"{table}.parquet")) == rows
+    planned = [sweep.planned_rows(c, 40) for c in chunks]
+    for table in TABLES:
+        assert manifest["rows"].get(table, 0) == sum(p.get(table, 0) for p in planned)
+
+
+def test_chunk_names_are_distinct_and_free_of_dots():
+    base = SimConfig()
+    cells = [
+        Cell("x", "crw", "rn", 5, 20.0, 11, side, 1, duration_s=duration)
+        for side in (1.4, 1.4000001, 6.324555320336759)
+        for duration in (None, 10.0, 10.5)
+    ]
+    names = [c.name for c in sweep.plan_chunks(cells, base, 1024.0)]
+    assert len(set(names)) == len(names) == 9
+    assert all("." not in name for name in names)
+
+
+def test_a_chunk_that_lost_rows_stops_the_manifest_short_of_complete(tmp_path, capsys):
+    config = tmp_path / "split.toml"
+    config.write_text(SPLIT)
+    assert _sweep(tmp_path / "run", config, "encounters") == 0
+    chunk = next((tmp_path / "run" / "encounters" / "chunks").glob("*.generations.parquet"))
+    pd.read_parquet(chunk).iloc[:-1].to_parquet(chunk)
+    (tmp_path / "run" / "encounters" / "manifest.json").unlink()
+    capsys.readouterr()
+    assert _sweep(tmp_path / "run", config, "encounters") == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "rows where the plan needs" in err and chunk.name in err
+    manifest = json.loads((tmp_path / "run" / "encounters" / "manifest.json").read_text())
+    assert manifest["status"] == "running"
+
+
+def test_figures_refuse_a_run_whose_tables_do_not_match_the_manifest(split_run, tmp_path, capsys):
+    _, run = split_run
+    damaged = tmp_path / "damaged"
+    (damaged / "encounters").mkdir(parents=True)
+    for name in ("manifest.json", "trials.parquet", "generations.parquet"):
+        (damaged / "encounters" / name).write_bytes((run / "encounters" / name).read_bytes())
+    trials = damaged / "encounters" / "trials.parquet"
+    pd.read_parquet(trials).iloc[1:].to_parquet(trials)
+    capsys.readouterr()
+    assert run_cli(figures.main, [str(damaged)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1
+    assert f"error: {trials} holds 2 rows, its manifest says 3" in err
+
+
+class Killed(KeyboardInterrupt):
+    """What a kill at a chosen write looks like to the sweep (Ctrl-C raises its parent)."""
+
+
+def _count_writes(config: Path, names) -> int:
+    with tempfile.TemporaryDirectory() as tmp:
+        calls = []
+        original = sweep.write_atomic
+
+        def counting(path, write):
+            calls.append(path)
+            original(path, write)
+
+        sweep.write_atomic = counting
+        try:
+            assert _sweep(Path(tmp), config, *names) == 0
+        finally:
+            sweep.write_atomic = original
+    return len(calls)
+
+
+KILL_EXPERIMENTS = ("encounters", "generalization")
+
+
+@pytest.fixture(scope="module")
+def kill_setup(split_run):
+    config, run = split_run
+    return config, run, _count_writes(config, KILL_EXPERIMENTS)
+
+
+@settings(
+    max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
+)
+@given(kill_at=st.integers(min_value=0, max_value=10_000), torn=st.booleans())
+def test_a_sweep_killed_at_any_write_resumes_to_the_same_tables(kill_setup, kill_at, torn):
+    """Kill at the k-th file write (before its rename; `torn`: after writing its temporary
+    file), then run the same command again: the tables equal an uninterrupted run's."""
+    config, run, writes = kill_setup
+    kill_at %= writes
+    original = sweep.write_atomic
+    calls = []
+
+    def killing(path, write):
+        calls.append(path)
+        if len(calls) - 1 == kill_at:
+            if torn:
+                write(path.with_name(f".{path.name}.tmp-killed"))
+            raise Killed
+        original(path, write)
+
+    with tempfile.TemporaryDirectory() as tmp:
+        out = Path(tmp)
+        sweep.write_atomic = killing
+        try:
+            assert _sweep(out, config, *KILL_EXPERIMENTS) == 130
+        finally:
+            sweep.write_atomic = original
+        assert _sweep(out, config, *KILL_EXPERIMENTS) == 0
+        for name in KILL_EXPERIMENTS:
+            for table, df in _tables(run / name).items():
+                pd.testing.assert_frame_equal(df, _tables(out / name)[table], obj=table)
+            manifest = json.loads((out / name / "manifest.json").read_text())
+            assert manifest["status"] == "complete"
