@@ -48,6 +48,7 @@ S_LEVY_DIR = 8
 S_LAS_TARGET = 9
 S_SCAAM_TIE = 10
 S_BLOCKED = 11
+S_RECOGNISE = 1 << 20  # + object index: one draw per (robot, step, object)
 
 # Float parameters (field `fp`), index -> meaning. Filled by opiga_ti.simulator.
 FP_DT = 0  # s
@@ -87,7 +88,9 @@ FP_ROBOT_BIN_INV = 33  # 1 / robot-cell side (m), cell lists
 FP_NAV_CELL = 34  # m, homing-grid cell
 FP_CAMERA_SIN = 35  # sin(half field of view)
 FP_PAIR_REACH = 36  # m, centre distance under which robots interact (rays or LED)
-N_FP = 37
+FP_RECOGNISE = 37  # probability per step that an object in reach is recognised (1: always)
+FP_LEG_TOL = 38  # m, compass headings: a leg ends when less than this is left along it
+N_FP = 39
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration
@@ -106,7 +109,8 @@ IP_NAV_N = 12  # homing-grid cells per side
 IP_RECT_BINS = 13  # building bins per side
 IP_OBJ_BINS = 14  # object bins per side
 IP_ROBOT_BINS = 15  # robot cells per side
-N_IP = 16
+IP_COMPASS = 16  # 1: every heading is 0, 90, 180 or 270 degrees (robot.headings = "compass4")
+N_IP = 17
 
 # Benchmark-only switches that compile a phase out (kernels take them as templates).
 ABLATE_RAYS = 1  # no static-obstacle ray tracing

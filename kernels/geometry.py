@@ -149,6 +149,39 @@ def _func_rotate(v, c, s):
 
 
 @ti.func
+def _func_axis(v):
+    """The compass heading (+-x or +-y unit vector) nearest v; x wins a tie."""
+    a = ti.Vector([1.0 if v[0] >= 0.0 else -1.0, 0.0])
+    if ti.abs(v[1]) > ti.abs(v[0]):
+        a = ti.Vector([0.0, 1.0 if v[1] >= 0.0 else -1.0])
+    return a
+
+
+@ti.func
+def _func_axis_leg(h, g, tol):
+    """Compass steering towards offset g: keep the heading h while more than tol is
+    left along it, else turn to the axis of g's larger component (axis-aligned legs)."""
+    d = h
+    if h.dot(g) <= tol:
+        d = _func_axis(g)
+    return d
+
+
+@ti.func
+def _func_compass_angle(u):
+    """One of the four compass headings from a uniform u in [0, 1)."""
+    k = ti.min(ti.cast(u * 4.0, ti.i32), 3)
+    d = ti.Vector([1.0, 0.0])
+    if k == 1:
+        d = ti.Vector([0.0, 1.0])
+    elif k == 2:
+        d = ti.Vector([-1.0, 0.0])
+    elif k == 3:
+        d = ti.Vector([0.0, -1.0])
+    return d
+
+
+@ti.func
 def _func_left(v):
     return ti.Vector([-v[1], v[0]])
 

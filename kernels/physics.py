@@ -57,23 +57,28 @@ from .codes import (
     FP_PAIR_REACH,
     FP_PICKUP_DIST,
     FP_RADIUS,
+    FP_RECOGNISE,
     FP_ROBOT_BIN_INV,
     FP_SENSOR_RANGE,
     HOMING,
     IP_AVOID_HOLD,
+    IP_COMPASS,
     IP_ENCOUNTERS_ON,
     IP_NAV_N,
     IP_OBJ_BINS,
     IP_ROBOT_BINS,
     S_AVOID,
     S_BLOCKED,
+    S_RECOGNISE,
     SEARCHING,
 )
 from .geometry import (
     SQRT_HALF,
+    _func_axis_leg,
     _func_bin,
     _func_block_runs,
     _func_clearance,
+    _func_compass_angle,
     _func_left,
     _func_ray_circle,
     _func_right,
@@ -88,10 +93,14 @@ from .steering import (
     _func_on_pickup,
     _func_scaam_mark,
     _func_search,
+    _func_steer,
 )
 
 NO_CLAIM = 2**30
 STUCK_TURNS = 3
+# Compass homing: a leg ends when the homing direction keeps under 5 % of itself along
+# the heading (the heading is within about 3 degrees of perpendicular to it).
+HOME_LEG_TOL = 0.05
 
 
 @ti.func
@@ -440,8 +449,12 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
     right_blocked = rd[2] < limit
     turned = 1
     if w.stuck[t, i] >= STUCK_TURNS:
-        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], w.rid[t, i], step, S_AVOID)
-        d = ti.Vector([ti.cos(angle), ti.sin(angle)])
+        u = _func_uniform(w.tseed[t], w.rid[t, i], step, S_AVOID)
+        if w.ip[IP_COMPASS] == 1:
+            d = _func_compass_angle(u)
+        else:
+            angle = 2.0 * math.pi * u
+            d = ti.Vector([ti.cos(angle), ti.sin(angle)])
         w.stuck[t, i] = 0
     elif front_blocked:
         if left_blocked and right_blocked:
@@ -465,9 +478,25 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 
 @ti.func
+def _func_recognised(w: ti.template(), t, i, step, o, target):
+    """1 if robot i recognises object o this step: always with FP_RECOGNISE = 1, and
+    always its approach target (recognised when first seen); else with probability
+    FP_RECOGNISE, one draw per robot, step and object."""
+    known = 1
+    chance = w.fp[FP_RECOGNISE]
+    if chance < 1.0 and o != target:
+        if _func_uniform(w.tseed[t], w.rid[t, i], step, S_RECOGNISE + o) >= chance:
+            known = 0
+    return known
+
+
+@ti.func
 def _func_consider_object(
     w: ti.template(),
     t,
+    i,
+    step,
+    target,
     o,
     q,
     p,
@@ -482,19 +511,21 @@ def _func_consider_object(
 ):
     """Object o (at q) as a pickup candidate (nearest within reach) or a camera sighting
     (nearest in the field of view); ties go to the lower index, whatever the scan order.
-    reach2: the larger of the squared pickup and camera ranges (m^2)."""
+    reach2: the larger of the squared pickup and camera ranges (m^2); target: the
+    robot's approach target or -1. Only a recognised object counts (`_func_recognised`)."""
     dv = q - p
     d2 = dv.dot(dv)
     if d2 < reach2:
         pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
         view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
         if (pick | view) & (w.taken_by[t, o] < 0):
-            if pick:
-                best_pick = d2
-                candidate = o
-            elif dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
-                best_seen = d2
-                seen = o
+            if _func_recognised(w, t, i, step, o, target) == 1:
+                if pick:
+                    best_pick = d2
+                    candidate = o
+                elif dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
+                    best_seen = d2
+                    seen = o
     return best_pick, candidate, best_seen, seen
 
 
@@ -549,6 +580,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         cam_cos = w.fp[FP_CAMERA_COS]
         best_pick = pick2
         seen = -1
+        target = w.target[t, i] if state == APPROACHING else -1
         best_seen = cam2
         reach2 = ti.max(pick2, cam2)
         if ti.static(not ablate & ABLATE_OBJECTS):
@@ -572,6 +604,9 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                         best_pick, candidate, best_seen, seen = _func_consider_object(
                             w,
                             t,
+                            i,
+                            step,
+                            target,
                             o,
                             w.obj[lay, o],
                             p,
@@ -598,12 +633,13 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     if state == SEARCHING:
         _func_search(w, t, i, step, ctrl)
     elif w.avoid_timer[t, i] == 0:
-        goal = ti.Vector([0.0, 0.0])
         if state == APPROACHING:
-            goal = (w.obj[lay, w.target[t, i]] - p).normalized()
+            _func_steer(w, t, i, w.obj[lay, w.target[t, i]] - p)
+        elif w.ip[IP_COMPASS] == 1:
+            home = _func_home_direction(w, lay, p)
+            w.dirv[t, i] = _func_axis_leg(w.dirv[t, i], home, HOME_LEG_TOL)
         else:
-            goal = _func_home_direction(w, lay, p)
-        w.dirv[t, i] = goal
+            w.dirv[t, i] = _func_home_direction(w, lay, p)
 
     moved = 0.0
     if w.dirv[t, i].dot(d_old) > 0.9:

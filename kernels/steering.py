@@ -13,7 +13,8 @@ Each controller's in-kernel part is here, selected at compile time by `ctrl`:
 - SCAAM: shared visit marks per trial (each mark interval, and on entering a
   cell); turn towards the least-marked neighbour.
 
-Robot headings are unit vectors `w.dirv`; search turns are multiples of 90 degrees.
+Robot headings are unit vectors `w.dirv`; search turns are multiples of 90 degrees. With
+compass headings (IP_COMPASS) every heading is one of the four axis directions.
 """
 
 import math
@@ -38,6 +39,7 @@ from .codes import (
     FP_LAS_A,
     FP_LAS_B,
     FP_LAS_CELL,
+    FP_LEG_TOL,
     FP_LEVY_MAX,
     FP_LEVY_MIN,
     FP_LEVY_MU,
@@ -45,6 +47,7 @@ from .codes import (
     FP_RADIUS,
     FP_SCAAM_CELL,
     FP_SCAAM_DECAY,
+    IP_COMPASS,
     IP_CRW_EVERY,
     IP_LAS_CELLS,
     IP_LAS_DWELL,
@@ -68,7 +71,13 @@ from .codes import (
     S_SCAAM_TIE,
     SEARCHING,
 )
-from .geometry import _func_clearance, _func_left, _func_right
+from .geometry import (
+    _func_axis_leg,
+    _func_clearance,
+    _func_compass_angle,
+    _func_left,
+    _func_right,
+)
 from .rng import _func_uniform
 
 
@@ -86,6 +95,16 @@ def _func_crw_turn(w: ti.template(), t, i, step):
     elif u >= ahead:
         d = _func_left(d)
     w.dirv[t, i] = d
+
+
+@ti.func
+def _func_steer(w: ti.template(), t, i, offset):
+    """Head towards `offset` (m, from the robot): straight at it, or with compass
+    headings along axis-aligned legs (`_func_axis_leg`)."""
+    if w.ip[IP_COMPASS] == 1:
+        w.dirv[t, i] = _func_axis_leg(w.dirv[t, i], offset, w.fp[FP_LEG_TOL])
+    else:
+        w.dirv[t, i] = offset.normalized()
 
 
 # ---------------------------------------------------------------- OPI-GA behaviour
@@ -191,8 +210,12 @@ def _func_levy_search(w: ti.template(), t, i, step):
         # Inverse CDF of the power law p(l) ~ l^-mu truncated to [lo, hi].
         tail = ti.pow(lo / hi, a)
         w.run_left[t, i] = lo * ti.pow(1.0 - u * (1.0 - tail), -1.0 / a)
-        angle = 2.0 * math.pi * _func_uniform(w.tseed[t], w.rid[t, i], step, S_LEVY_DIR)
-        w.dirv[t, i] = ti.Vector([ti.cos(angle), ti.sin(angle)])
+        u = _func_uniform(w.tseed[t], w.rid[t, i], step, S_LEVY_DIR)
+        if w.ip[IP_COMPASS] == 1:
+            w.dirv[t, i] = _func_compass_angle(u)
+        else:
+            angle = 2.0 * math.pi * u
+            w.dirv[t, i] = ti.Vector([ti.cos(angle), ti.sin(angle)])
         if step > 0:
             w.events[t, i] |= EV_RUN_DONE
 
@@ -261,7 +284,7 @@ def _func_las_search(w: ti.template(), t, i, step):
                 n = w.ip[IP_LAS_CELLS]
                 h = w.fp[FP_LAS_CELL]
                 goal = ti.Vector([(target % n + 0.5) * h, (target // n + 0.5) * h])
-                w.dirv[t, i] = (goal - p).normalized()
+                _func_steer(w, t, i, goal - p)
     if w.las_phase[t, i] == LAS_DWELL:
         target = w.las_target[t, i]
         if _func_las_cell(w, p) != target:
@@ -269,7 +292,7 @@ def _func_las_search(w: ti.template(), t, i, step):
                 n = w.ip[IP_LAS_CELLS]
                 h = w.fp[FP_LAS_CELL]
                 goal = ti.Vector([(target % n + 0.5) * h, (target // n + 0.5) * h])
-                w.dirv[t, i] = (goal - p).normalized()
+                _func_steer(w, t, i, goal - p)
         elif step % w.ip[IP_CRW_EVERY] == 0:
             _func_crw_turn(w, t, i, step)
         w.las_timer[t, i] -= 1

@@ -1,11 +1,13 @@
 """Throughput benchmarks: `python -m opiga_ti.bench [--json FILE] [--quick]`.
 
 Cases (all on one machine, one run, so ratios compare):
-- paper regime: 1000 trials x 15 robots, Urban, full physics, every controller;
-- breakdown: the same CRW case with one physics phase compiled out at a time
+- paper regime: 1000 trials x 15 robots, Urban, full physics, every controller, in each
+  regime of `--regime` (paper: compass headings and the calibrated recognition rate;
+  ideal: the model as built; see opiga_ti.regimes);
+- breakdown (in the first regime): the same CRW case with one physics phase compiled out at a time
   (static rays, robot-robot checks, object scan); a phase's share is the time it
   removes. Controller sync and Python are timed directly;
-- scaling: one trial of 10^4, 10^5, 10^6 robots (CRW, spread over an arena at
+- scaling (in the first regime): one trial of 10^4, 10^5, 10^6 robots (CRW, spread over an arena at
   the paper's density, RN and Urban), per-step schedule with cell lists:
   robot-steps per second, bytes per robot, and the CPU time per robot-step with
   the cores it kept busy (CPU time over wall time: on a shared machine the wall
@@ -31,6 +33,7 @@ from .config import ALGORITHMS, SimConfig
 from .experiments import scaled_layout
 from .kernels import codes
 from .layouts import LayoutSpec
+from .regimes import check_regime, in_regime
 from .simulator import simulate
 
 PHASES = {
@@ -83,8 +86,9 @@ def scaling_repeats(n: int, repeat: int) -> int:
     return max(repeat, min(10 * repeat, round(repeat * 100_000 / n)))
 
 
-def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int) -> dict:
-    """One trial of n robots at the paper's density; median of `scaling_repeats` runs."""
+def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int, regime=None) -> dict:
+    """One trial of n robots at the paper's density; median of `scaling_repeats` runs.
+    `regime`: a function that puts a config in the bench's regime (None: as built)."""
     k = (n / 15) ** 0.5
     config = SimConfig(
         env=env,
@@ -95,6 +99,8 @@ def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int) -> dict
         start="spread",
         layout=scaled_layout(LayoutSpec(), k),
     )
+    if regime is not None:
+        config = regime(config)
     runs = scaling_repeats(n, repeat)
     rec = time_case(config, arch, runs)
     rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n, repeats=runs)
@@ -127,6 +133,13 @@ def main(argv=None) -> int:
         help="populations of the scaling table (comma-separated; '' skips it)",
     )
     p.add_argument("--scaling-steps", type=int, default=100, help="steps per scaling case")
+    p.add_argument(
+        "--regime",
+        default="paper,ideal",
+        help="regimes of the paper-regime rows, comma-separated; the breakdown and scaling "
+        "rows run in the first (default: paper,ideal)",
+    )
+    p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
     p.error = fail
     args = p.parse_args(argv)
     check_arch(args.arch)
@@ -136,42 +149,60 @@ def main(argv=None) -> int:
         args.trials, args.duration, args.repeat = 50, 10.0, 1
     if args.trials <= 0 or args.duration <= 0 or args.repeat <= 0:
         fail("--trials, --duration and --repeat must be positive")
+    regimes = [check_regime(r.strip()) for r in args.regime.split(",")]
     populations = scaling_populations(args.scaling)
     if populations and args.scaling_steps <= 0:
         fail("--scaling-steps must be positive")
-    base = paper_regime(args.duration, args.trials)
+
+    def regime_of(config, regime):
+        return in_regime(config, regime, args.profile if regime == "paper" else None)
+
+    base = regime_of(paper_regime(args.duration, args.trials), regimes[0])
     records = []
     pinned = kernels.backend.pin_requested()
     print(
         f"opiga-ti {__version__} bench on {platform.processor() or platform.machine()}, "
         f"arch {args.arch}{', threads pinned' if pinned else ''}; median of {args.repeat}"
     )
-    print(f"{'case':<34} {'controller':<8} {'Mrobot-steps/s':>14} {'python %':>9}")
-    for alg in ALGORITHMS:
-        rec = time_case(base.replace(algorithm=alg), args.arch, args.repeat)
-        rec["case"] = "paper regime"
-        records.append(rec)
-        print(
-            f"{rec['case']:<34} {alg:<8} {rec['robot_steps_per_s'] / 1e6:>14.1f} "
-            f"{100 * rec['python_share']:>8.1f}%"
-        )
-    full = next(r for r in records if r["controller"] == "crw")
-    print("\nbreakdown (CRW, paper regime): share of wall time")
+    print(f"{'case':<24} {'regime':<9} {'controller':<8} {'Mrobot-steps/s':>14} {'python %':>9}")
+    for regime in regimes:
+        for alg in ALGORITHMS:
+            config = regime_of(paper_regime(args.duration, args.trials), regime)
+            rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
+            rec.update(case="paper regime", regime=regime)
+            records.append(rec)
+            print(
+                f"{rec['case']:<24} {regime:<9} {alg:<8} {rec['robot_steps_per_s'] / 1e6:>14.1f} "
+                f"{100 * rec['python_share']:>8.1f}%"
+            )
+    full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
+    print(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of wall time")
     for phase, bit in PHASES.items():
         rec = time_case(base, args.arch, args.repeat, ablate=bit)
-        rec["case"] = f"without {phase}"
+        rec.update(case=f"without {phase}", regime=regimes[0])
         records.append(rec)
         share = max(0.0, 1.0 - rec["seconds"] / full["seconds"])
         rec["phase_share"] = share
         print(f"  {phase:<32} {100 * share:5.1f}%")
     print(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
     if populations:
-        print("\nscaling: one trial, CRW, robots spread at the paper's density, per-step schedule")
+        print(
+            f"\nscaling ({regimes[0]}): one trial, CRW, robots spread at the paper's density, "
+            "per-step schedule"
+        )
         head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
         print(f"{head} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} {'cores':>6}")
     for n in populations:
         for env in ("rn", "urban"):
-            rec = scaling_case(n, env, args.arch, args.scaling_steps, args.repeat)
+            rec = scaling_case(
+                n,
+                env,
+                args.arch,
+                args.scaling_steps,
+                args.repeat,
+                lambda c: regime_of(c, regimes[0]),
+            )
+            rec["regime"] = regimes[0]
             records.append(rec)
             print(
                 f"{n:>9} {env:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "

@@ -18,6 +18,7 @@ __all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 
 ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
 SCHEDULES = ("auto", "fused", "per_step")
+HEADINGS = ("continuous", "compass4")
 DEFAULT_LEARNING_TIME_S = {"rn": 20.0, "pl": 30.0, "urban": 50.0}
 
 
@@ -38,6 +39,12 @@ class RobotConfig(Strict):
     camera_half_angle_deg: float = 30.0
     led_extra_m: float = 0.1  # LED range = 2 radii + this, centre to centre
     avoid_hold_s: float = 0.5  # goal steering paused after an avoidance turn
+    # "continuous": approach and homing steer straight; "compass4": every heading is 0, 90,
+    # 180 or 270 degrees, approach and homing are axis-aligned legs (paper Table 5).
+    headings: str = "continuous"
+    # Probability per second that an object within pickup or camera reach is recognised
+    # (a new draw every step); 1: always. An unrecognised object is neither seen nor taken.
+    recognition_per_s: float = 1.0
 
     @property
     def interaction_reach_m(self) -> float:
@@ -211,6 +218,11 @@ def validate(c: SimConfig) -> None:
         raise ConfigError("robot.contact_release_m must be >= robot.collision_distance_m")
     for name in ("baseline_speed_mps", "led_extra_m", "avoid_hold_s"):
         _non_negative(f"robot.{name}", getattr(r, name))
+    if r.headings not in HEADINGS:
+        raise ConfigError(
+            f"robot.headings must be one of {', '.join(HEADINGS)}, got {r.headings!r}"
+        )
+    _probability("robot.recognition_per_s", r.recognition_per_s)
     if r.baseline_speed_mps > r.top_speed_mps:
         raise ConfigError("robot.baseline_speed_mps exceeds robot.top_speed_mps")
     _positive("crw.interval_s", c.crw.interval_s)

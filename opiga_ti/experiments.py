@@ -120,6 +120,9 @@ class Experiment:
 
 
 PRESETS = ("paper", "quick")
+# The regime each preset runs in unless --regime says otherwise (opiga_ti.regimes): the
+# paper preset reproduces the paper's regime; the quick preset is a smoke test of the model.
+PRESET_REGIME = {"paper": "paper", "quick": "ideal"}
 PAPER_EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
 EXPERIMENTS = (*PAPER_EXPERIMENTS, "scaling")
 _DESCRIPTIONS = {

@@ -26,6 +26,7 @@ from .cli import add_arch_option, check_arch, check_output, fail, run_cli
 from .config import ALGORITHMS, SimConfig, steps
 from .errors import ConfigError
 from .layouts import ENVIRONMENTS, Layout
+from .regimes import REGIMES, check_regime, in_regime
 from .simulator import simulate
 
 FRAME_S = 0.32  # default simulated seconds between frames
@@ -183,9 +184,12 @@ def main(argv=None) -> int:
     p.add_argument("--every", type=int, help=f"steps between frames (default: ~{FRAME_S} s)")
     p.add_argument("--max-frames", type=int, default=600)
     p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
+    p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)} (default: paper)")
+    p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
     add_arch_option(p)
     a = p.parse_args(argv)
     check_arch(a.arch)
+    check_regime(a.regime)
     if a.every is not None and a.every <= 0:
         fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"
     config = SimConfig(
@@ -197,6 +201,7 @@ def main(argv=None) -> int:
         seed=a.seed,
         env_seed=a.env_seed,
     )
+    config = in_regime(config, a.regime, a.profile)
     out = check_output(a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif")
     path = render_trial(config, out, fps=a.fps, every=a.every, max_frames=a.max_frames, arch=a.arch)
     print(f"wrote {path}")

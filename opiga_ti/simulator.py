@@ -164,6 +164,9 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
     fp[codes.FP_CAMERA_RANGE] = r.camera_range_m
     fp[codes.FP_CAMERA_COS] = math.cos(math.radians(r.camera_half_angle_deg))
     fp[codes.FP_CAMERA_SIN] = math.sin(math.radians(r.camera_half_angle_deg))
+    # A probability per second as a probability per step: 1 stays exactly 1 (always).
+    fp[codes.FP_RECOGNISE] = 1.0 - (1.0 - r.recognition_per_s) ** dt
+    fp[codes.FP_LEG_TOL] = r.top_speed_mps * dt
     fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
     fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
     fp[codes.FP_PAIR_REACH] = r.interaction_reach_m
@@ -197,6 +200,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
     ip[codes.IP_SCAAM_EVERY] = steps(config.scaam.mark_interval_s, dt)
     ip[codes.IP_SCAAM_ON_ENTRY] = int(config.scaam.on_cell_entry)
     ip[codes.IP_SCAAM_PREFER_AHEAD] = int(config.scaam.prefer_ahead)
+    ip[codes.IP_COMPASS] = int(r.headings == "compass4")
     ip[codes.IP_GRID_N] = scene.grid_n
     ip[codes.IP_NAV_N] = scene.nav_n
     fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
@@ -295,10 +299,15 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         pos[t, :N] = scene.starts[layout_of[t]]
     world.pos.from_numpy(pos)
     world.pos_prev.from_numpy(pos)
-    angle = 2 * np.pi * uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, _S_START_HEADING)
+    u = uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, _S_START_HEADING)
+    angle = 2 * np.pi * u
+    if config.robot.headings == "compass4":
+        angle = np.floor(4 * u) * (np.pi / 2)
     dirv = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
     dirv[:T, :N, 0] = np.cos(angle)
     dirv[:T, :N, 1] = np.sin(angle)
+    if config.robot.headings == "compass4":
+        dirv = np.rint(dirv)  # exact axis vectors, not cos(pi / 2) = 6e-17
     dirv[T:, :, 0] = 1.0
     dirv[:, N:, 0] = 1.0
     world.dirv.from_numpy(dirv)

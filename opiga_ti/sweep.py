@@ -33,6 +33,7 @@ from .errors import ConfigError
 from .experiments import (
     EXPERIMENTS,
     PAPER_EXPERIMENTS,
+    PRESET_REGIME,
     PRESETS,
     Cell,
     SweepConfig,
@@ -41,6 +42,7 @@ from .experiments import (
     scaled_layout,
 )
 from .layouts import generate_layout
+from .regimes import REGIMES, check_regime, in_regime, load_profile
 from .rng import string_key, trial_seeds
 from .simulator import simulate
 
@@ -372,9 +374,11 @@ def write_tables(out: Path, tables: dict[str, pd.DataFrame]) -> dict[str, int]:
 
 
 def run_experiment(
-    name, base, sweep, out_root: Path, arch, trace_every, force, bar, preset_name="custom"
+    name, base, sweep, out_root: Path, arch, trace_every, force, bar, labels=None
 ) -> dict:
     """Run (or resume) one experiment; returns its manifest.
+
+    `labels` (preset, regime, profile, ...) are recorded in the manifest.
 
     The manifest says `complete` only once every table holds the rows the plan needs
     (`rows` in the manifest); until then it says `running`.
@@ -406,7 +410,7 @@ def run_experiment(
         "git_revision": git_revision(),
         "taichi_version": ".".join(map(str, kernels.backend.ti.__version__)),
         "arch": arch,
-        "preset": preset_name,
+        **(labels or {}),
         "root_seed": base.seed,
         "started": started,
         "resolved_config": resolved,
@@ -477,6 +481,11 @@ def parse_args(argv):
         help="run this experiment (repeatable; default: the paper's five); see --list",
     )
     p.add_argument("--preset", default="paper", help=f"grid sizes: {', '.join(PRESETS)}")
+    p.add_argument(
+        "--regime",
+        help=f"{' or '.join(REGIMES)} (default: paper for the paper preset, ideal for quick)",
+    )
+    p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
     p.add_argument("--trials", type=int, help="trials per grid cell, for every experiment")
     p.add_argument("--seed", type=int, help="root seed (default: the config file's, else 0)")
     p.add_argument("--out", help="output folder (default runs/<preset>)")
@@ -522,7 +531,10 @@ def main(argv=None) -> int:
     for name in names:
         if name not in EXPERIMENTS:
             fail(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
-    if args.config:
+    regime = check_regime(args.regime or PRESET_REGIME[args.preset])
+    profile = load_profile(args.profile) if regime == "paper" else None
+    base = in_regime(base, regime, args.profile)
+    if args.config:  # after the regime: a config file can still set any knob
         base, sweep = load_config_file(args.config, base, sweep)
     # A flag given on the command line wins over the config file; one not given leaves it.
     if args.seed is not None:
@@ -552,8 +564,9 @@ def main(argv=None) -> int:
         dynamic_ncols=True,
     ) as bar:
         for name in names:
+            labels = {"preset": args.preset, "regime": regime, "profile": profile}
             run_experiment(
-                name, base, sweep, out, args.arch, args.trace_every, args.force, bar, args.preset
+                name, base, sweep, out, args.arch, args.trace_every, args.force, bar, labels
             )
     wall = time.perf_counter() - t0
     print(f"{len(names)} experiment(s), {total / 1e6:.0f} M robot-steps in {wall:.1f} s -> {out}")
