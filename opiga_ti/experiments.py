@@ -13,8 +13,13 @@ environments and learning times differ per trial, not per launch.
 | behaviour      | Figs. 2, 9, 10 | OPI-GA, Urban, populations 15 and 10, generation logs |
 | encounters     | Figs. 11-13    | OPI-GA, RN, 15 robots, 1.4 m arena, generation logs |
 | scaling        | beyond paper   | OPI-GA, CRW x RN, Urban x 15 .. 150 000 robots, density kept |
+| sensitivity    | beyond paper   | comparison grid x recognition rates, always down to the base's |
 
-`scaling` is not a paper experiment: it runs only when named (`--experiment scaling`).
+`scaling` and `sensitivity` are not paper experiments: they run only when named
+(`--experiment scaling`). `sensitivity` repeats the comparison grid at
+`sensitivity_steps` recognition rates spaced evenly in log from 1 (always) down to the base
+config's `robot.recognition_per_s` (the calibrated value in the paper regime), with the
+same trial seeds at every rate (common random numbers).
 """
 
 from __future__ import annotations
@@ -53,6 +58,8 @@ class SweepConfig(Strict):
     scaling_duration_s: float = 60.0
     scaling_algorithms: tuple[str, ...] = ("opiga", "crw")
     scaling_envs: tuple[str, ...] = ("rn", "urban")
+    sensitivity_steps: int = 5
+    sensitivity_trials: int = 20
     memory_budget_mb: float = 1024.0
 
     def __post_init__(self):
@@ -72,6 +79,7 @@ class SweepConfig(Strict):
             "encounter_population",
             "encounter_trials",
             "scaling_trials",
+            "sensitivity_trials",
         ):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")
@@ -86,6 +94,8 @@ class SweepConfig(Strict):
             raise ConfigError(f"sweep.scaling_algorithms: choose from {ALGORITHMS}")
         if any(e not in ENVIRONMENTS for e in self.scaling_envs):
             raise ConfigError(f"sweep.scaling_envs: choose from {ENVIRONMENTS}")
+        if self.sensitivity_steps < 2:
+            raise ConfigError(f"sweep.sensitivity_steps must be >= 2, got {self.sensitivity_steps}")
         if self.scaling_duration_s <= 0:
             raise ConfigError("sweep.scaling_duration_s must be positive")
         for name in ("encounter_arena_side_m", "memory_budget_mb"):
@@ -109,6 +119,7 @@ class Cell:
     start_from_phase: str | None = None  # phase whose end states this cell starts from
     layout_scale: float = 1.0  # lengths x this, object counts x its square (scaling)
     duration_s: float | None = None  # None: the base config's
+    recognition_per_s: float | None = None  # None: the base config's robot.recognition_per_s
 
 
 @dataclass(frozen=True)
@@ -124,7 +135,7 @@ PRESETS = ("paper", "quick")
 # paper preset reproduces the paper's regime; the quick preset is a smoke test of the model.
 PRESET_REGIME = {"paper": "paper", "quick": "ideal"}
 PAPER_EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
-EXPERIMENTS = (*PAPER_EXPERIMENTS, "scaling")
+EXPERIMENTS = (*PAPER_EXPERIMENTS, "scaling", "sensitivity")
 _DESCRIPTIONS = {
     "learning-time": ("Tables 2-4", "OPI-GA learning-time sweep per environment"),
     "comparison": ("Figs. 3-5", "all algorithms x environments x populations"),
@@ -132,6 +143,7 @@ _DESCRIPTIONS = {
     "behaviour": ("Figs. 2, 9, 10", "OPI-GA generation logs, Urban, 15 and 10 robots"),
     "encounters": ("Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena"),
     "scaling": ("beyond paper", "15 to 150 000 robots at the paper's densities"),
+    "sensitivity": ("beyond paper", "comparison grid at recognition rates from always down"),
 }
 
 
@@ -150,6 +162,20 @@ def scaled_layout(spec, k: float):
         street_width_m=spec.street_width_m * k,
         nest_clear_m=spec.nest_clear_m * k,
     )
+
+
+def sensitivity_rates(lowest: float, steps: int) -> list[float]:
+    """`steps` recognition rates (per s) evenly spaced in log from 1 down to `lowest`.
+
+    Raises:
+        ConfigError: `lowest` is 1 (nothing to vary) or 0 (no log spacing).
+    """
+    if not 0 < lowest < 1:
+        raise ConfigError(
+            "the sensitivity experiment varies robot.recognition_per_s from 1 down to the "
+            f"config's value, which must lie in (0, 1), got {lowest!r}; use --regime paper"
+        )
+    return [float(lowest ** (k / (steps - 1))) for k in range(steps)]
 
 
 def preset(name: str) -> tuple[SimConfig, SweepConfig]:
@@ -265,5 +291,23 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                             duration_s=sweep.scaling_duration_s,
                         )
                     )
+    elif name == "sensitivity":
+        for rate in sensitivity_rates(base.robot.recognition_per_s, sweep.sensitivity_steps):
+            for alg in sweep.algorithms:
+                for n in sweep.comparison_populations:
+                    for env in sweep.envs:
+                        cells.append(
+                            Cell(
+                                name,
+                                alg,
+                                env,
+                                n,
+                                lt[env],
+                                seed,
+                                side,
+                                sweep.sensitivity_trials,
+                                recognition_per_s=rate,
+                            )
+                        )
     paper, description = _DESCRIPTIONS[name]
     return Experiment(name, paper, description, tuple(cells))

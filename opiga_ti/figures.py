@@ -37,11 +37,13 @@ from .report import (
     EXPERIMENTS,
     METRIC_TITLES,
     METRICS,
+    MissingData,
     agreement,
     learning_markdown,
     learning_time_table,
     metric_values,
     render_report,
+    sensitivity_effects,
 )
 
 DPI = 110
@@ -88,7 +90,7 @@ def load_run(run_dir) -> RunData:
     if not root.is_dir():
         what = "is not a folder" if root.exists() else "does not exist"
         raise ConfigError(f"run directory {root} {what}")
-    if not any((root / name).is_dir() for name in (*EXPERIMENTS, "scaling")):
+    if not any((root / name).is_dir() for name in (*EXPERIMENTS, "scaling", "sensitivity")):
         raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
     data = RunData(root)
     for name in EXPERIMENTS:
@@ -174,7 +176,10 @@ def _bars(ax, d, group_col, groups, hue_col, hues, metric, colour, label, seed=0
 
 
 def _objects_line(ax, d, by=None, colour=None):
-    """Dashed line(s) at the number of objects, the ceiling of ``collected``."""
+    """Dashed line(s) at the number of objects, the ceiling of ``collected``; left out where
+    no trial came within half of it (the paper regime), so the axis fits the data."""
+    if d["collected"].max() < 0.5 * d["objects"].min():
+        return
     counts = d.groupby(by)["objects"].max() if by else pd.Series({None: d["objects"].max()})
     if counts.nunique() == 1:
         counts = counts.iloc[:1].rename({counts.index[0]: None})
@@ -320,7 +325,7 @@ def fig_comparison(data: RunData, env: str):
         ax.set_xlabel("population")
         ax.set_title(f"({'ab'[list(METRICS).index(metric)]}) {METRIC_TITLES[metric]}")
     _objects_line(axes[0], d)
-    axes[0].legend(fontsize=7, ncol=3, loc="lower right")
+    axes[0].legend(fontsize=7, ncol=3, loc="upper left")
     n = d.groupby(["algorithm", "population"]).size()
     fig.suptitle(
         f"Fig. {FIG_NUM[env][0]}: {ENV_TITLES[env]} collection statistics "
@@ -633,6 +638,51 @@ def fig_scaling(trials: pd.DataFrame):
     return fig, caption
 
 
+def fig_sensitivity(effects: pd.DataFrame):
+    """Each comparison claim's effect (95 % interval) against the recognition rate."""
+    claims = list(dict.fromkeys(effects["claim"]))
+    fig = Figure(figsize=(3.0 * len(claims), 3.4), constrained_layout=True)
+    FigureCanvasAgg(fig)
+    axes = fig.subplots(1, len(claims), squeeze=False)[0]
+    colour = {"holds": "#2ca02c", "fails": "#d62728", "inconclusive": "#7f7f7f"}
+    for ax, claim in zip(axes, claims, strict=True):
+        d = effects[effects["claim"] == claim].sort_values("recognition_per_s")
+        ax.axhline(0.0, color="black", lw=0.8)
+        for r in d.itertuples(index=False):
+            ax.errorbar(
+                r.recognition_per_s,
+                r.effect,
+                yerr=[[r.effect - r.lo], [r.hi - r.effect]],
+                fmt="o",
+                color=colour[r.holds],
+                capsize=3,
+            )
+        ax.plot(d["recognition_per_s"], d["effect"], color="0.6", lw=0.8, zorder=0)
+        ax.set_xscale("log")
+        ax.set_title(claim.replace(": ", ":\n", 1), fontsize=8)
+        ax.set_xlabel("recognition rate (1/s)")
+    axes[0].set_ylabel("effect on objects collected")
+    caption = (
+        "Sensitivity (beyond the paper): each comparison claim's effect on objects collected "
+        "(difference of means, 95 % Welch interval) against the recognition rate, from "
+        "always (1/s) down to the calibrated rate; green: the interval supports the claim, "
+        "red: it contradicts it, grey: inconclusive."
+    )
+    return fig, caption
+
+
+def _checked_trials(root: Path, name: str) -> pd.DataFrame | None:
+    """A beyond-the-paper experiment's trials table, if complete and of the manifest's size."""
+    folder = root / name
+    try:
+        manifest = json.loads((folder / "manifest.json").read_text())
+    except (OSError, ValueError):
+        return None
+    if manifest.get("status") != "complete" or not isinstance(manifest.get("rows"), dict):
+        return None
+    return _read_checked(folder, {"trials": manifest["rows"].get("trials")})["trials"]
+
+
 def build_all(run_dir) -> dict:
     """Write every figure, table and ``report.md`` that ``run_dir`` allows.
 
@@ -680,10 +730,9 @@ def build_all(run_dir) -> dict:
         _save(fig, out / name)
         written.append(out / name)
         captions.append((f"figures/{name}", caption))
-    scaling = data.root / "scaling" / "trials.parquet"
-    if scaling.is_file():
-        trials = pd.read_parquet(scaling)
-        timing = scaling.with_name("timing.parquet")
+    trials = _checked_trials(data.root, "scaling")
+    if trials is not None:
+        timing = data.root / "scaling" / "timing.parquet"
         if timing.is_file():
             speed = (
                 pd.read_parquet(timing)
@@ -695,11 +744,26 @@ def build_all(run_dir) -> dict:
         _save(fig, out / "fig_scaling.png")
         written.append(out / "fig_scaling.png")
         captions.append(("figures/fig_scaling.png", caption))
+    sensitivity = None
+    trials = _checked_trials(data.root, "sensitivity")
+    if trials is not None:
+        try:
+            sensitivity = sensitivity_effects(trials)
+        except MissingData as e:
+            skipped["fig_sensitivity.png"] = str(e)
+        else:
+            sensitivity.to_csv(out / "tables" / "sensitivity.csv", index=False)
+            fig, caption = fig_sensitivity(sensitivity)
+            _save(fig, out / "fig_sensitivity.png")
+            written += [out / "fig_sensitivity.png", out / "tables" / "sensitivity.csv"]
+            captions.append(("figures/fig_sensitivity.png", caption))
     agree = agreement(data.trials)
     agree.to_csv(out / "tables" / "agreement.csv", index=False)
     written.append(out / "tables" / "agreement.csv")
     report = data.root / "report.md"
-    text = render_report(data.root, data.manifests, data.trials, captions, learning, agree, skipped)
+    text = render_report(
+        data.root, data.manifests, data.trials, captions, learning, agree, skipped, sensitivity
+    )
     report.write_text(text)
     return {"written": [str(p) for p in written], "skipped": skipped, "report": str(report)}
 

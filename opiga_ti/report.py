@@ -162,18 +162,18 @@ def learning_time_table(trials_df: pd.DataFrame, env: str) -> pd.DataFrame:
 # ----------------------------------------------------------------------------- agreement checks
 
 
-class _Missing(Exception):
+class MissingData(Exception):
     """The data a claim needs is not in the run."""
 
 
 def _select(tables, experiment, **where) -> pd.DataFrame:
     df = tables.get(experiment)
     if df is None:
-        raise _Missing(f"no {experiment} experiment")
+        raise MissingData(f"no {experiment} experiment")
     for col, val in where.items():
         df = df[df[col] == val]
     if df.empty:
-        raise _Missing(f"no {experiment} trials with {where}")
+        raise MissingData(f"no {experiment} trials with {where}")
     return df
 
 
@@ -208,7 +208,7 @@ def _extreme(d, target, metric, want_best: bool) -> tuple[str, str]:
     """Is ``target`` uniquely the best (or worst) algorithm of ``d`` by mean ``metric``?"""
     means = _means(d, "algorithm", metric)
     if target not in means or len(means) < 2:
-        raise _Missing(f"need {ALGO_TITLES[target]} and another algorithm")
+        raise MissingData(f"need {ALGO_TITLES[target]} and another algorithm")
     score = means * METRICS[metric] * (1 if want_best else -1)  # higher score = "more extreme"
     rival = score.drop(target).idxmax()
     ok, tied = _top(score, target)
@@ -233,7 +233,7 @@ def _claim_opiga_grows_rn(tables, metric):
     d = _select(tables, "comparison", env="rn", algorithm="opiga")
     means = _means(d, "population", metric)
     if 5 not in means or 15 not in means:
-        raise _Missing("OPI-GA in RN needs populations 5 and 15")
+        raise MissingData("OPI-GA in RN needs populations 5 and 15")
     sign = METRICS[metric]
     grows = sign * (means[15] - means[5]) > 0 and not _close(means[15], means[5])
     p, note = ttest_p(
@@ -281,7 +281,7 @@ def _claim_opiga_like_las_pl(tables, metric):
             + (f" [{note}]" if note else "")
         )
     if not parts or undefined:
-        raise _Missing("PL needs OPI-GA and LAS with >= 2 trials at a population")
+        raise MissingData("PL needs OPI-GA and LAS with >= 2 trials at a population")
     return (AGREES if ok else DISAGREES), f"OPI-GA vs LAS (agrees if every p > {ALPHA}): " + (
         "; ".join(parts)
     )
@@ -302,7 +302,7 @@ def _seed_change(tables, metric):
         if a.size and b.size:
             out[alg] = (b.mean(), a.mean(), METRICS[metric] * (b.mean() - a.mean()), ttest_p(a, b))
     if not out:
-        raise _Missing("RN generalization needs seeds 11 and 15")
+        raise MissingData("RN generalization needs seeds 11 and 15")
     return out
 
 
@@ -316,7 +316,7 @@ def _seed_text(change) -> str:
 def _claim_las_improves_most(tables, metric):
     change = _seed_change(tables, metric)
     if "las" not in change or len(change) < 2:
-        raise _Missing("need LAS and another algorithm at seeds 11 and 15")
+        raise MissingData("need LAS and another algorithm at seeds 11 and 15")
     gain = pd.Series({k: v[2] for k, v in change.items()})
     ok, tied = _top(gain, "las")
     top = ALGO_TITLES.get(gain.idxmax(), gain.idxmax())
@@ -342,7 +342,9 @@ def _learning_claim(env):
         choice = PAPER_CHOICE_S[env]
         times = table["learning_time_s"].tolist()
         if choice not in times:
-            raise _Missing(f"{choice:g} s not among the tested times {[f'{t:g}' for t in times]}")
+            raise MissingData(
+                f"{choice:g} s not among the tested times {[f'{t:g}' for t in times]}"
+            )
         col = "mean" if metric == "collected" else "mean_time_to_half_s"
         score = pd.Series(table[col].to_numpy(), index=times) * METRICS[metric]
         best = float(score.index[np.argmax(score.to_numpy())])  # first: ties go to the smaller
@@ -393,12 +395,122 @@ def agreement(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
         for metric in METRICS:
             try:
                 verdict, evidence = check(tables, metric)
-            except _Missing as e:
+            except MissingData as e:
                 verdict, evidence = NOT_TESTED, str(e)
             rows.append(
                 {"claim": claim, "metric": metric, "verdict": verdict, "evidence": evidence}
             )
     return pd.DataFrame(rows, columns=["claim", "metric", "verdict", "evidence"])
+
+
+def _diff_ci(a, b, level: float = 0.95) -> tuple[float, float, float]:
+    """mean(a) - mean(b) and its Welch t-interval (NaN bounds with under 2 trials a side)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    diff = float(a.mean() - b.mean())
+    if a.size < 2 or b.size < 2:
+        return diff, math.nan, math.nan
+    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
+    se = math.sqrt(va + vb)
+    if se == 0:
+        return diff, diff, diff
+    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
+    half = float(stats.t.ppf(0.5 + level / 2, df)) * se
+    return diff, diff - half, diff + half
+
+
+def _vs_extreme(d, target, metric, want_best: bool) -> tuple[np.ndarray, np.ndarray, str]:
+    """The target's values and those of the best (or worst) other algorithm by mean."""
+    means = _means(d, "algorithm", metric).drop(target)
+    rival = means.idxmax() if want_best == (METRICS[metric] > 0) else means.idxmin()
+    a = metric_values(d[d.algorithm == target], metric)
+    return a, metric_values(d[d.algorithm == rival], metric), rival
+
+
+def claim_effects(comparison: pd.DataFrame, metric: str = "collected") -> pd.DataFrame:
+    """The size of each comparison-grid claim (the first five of `CLAIMS`) as a difference
+    of means with its 95 % Welch interval, and whether the interval supports it.
+
+    Effects, in `metric` units: OPI-GA minus the worst other (RN, 5 robots; holds when
+    below 0); OPI-GA at 15 minus at 5 robots (RN; above 0); Levy minus the best other (RN,
+    every population; above 0); OPI-GA minus LAS (PL, every population; holds when the
+    interval holds 0); OPI-GA minus the best other (Urban, 15 robots; above 0). The rival
+    is picked by its mean, so its interval is conditional on that pick.
+
+    Returns:
+        One row per claim: claim, effect, lo, hi, rival, holds ("holds", "fails" or
+        "inconclusive"; the PL claim is "holds" or "fails").
+    """
+    sign = METRICS[metric]
+    rn, pl, urban = (comparison[comparison.env == e] for e in ("rn", "pl", "urban"))
+    rows = []
+
+    def add(k, a, b, rival, want):
+        effect, lo, hi = _diff_ci(a, b)
+        if want == 0:
+            holds = "holds" if lo <= 0 <= hi else "fails"
+        elif not math.isfinite(lo):
+            holds = "inconclusive"
+        else:
+            lo_s, hi_s = sorted((want * sign * lo, want * sign * hi))
+            holds = "holds" if lo_s > 0 else "fails" if hi_s < 0 else "inconclusive"
+        rows.append(dict(claim=CLAIMS[k][0], effect=effect, lo=lo, hi=hi, rival=rival, holds=holds))
+
+    try:
+        add(0, *_vs_extreme(rn[rn.population == 5], "opiga", metric, False), -1)
+        o = rn[rn.algorithm == "opiga"]
+        by_pop = [metric_values(o[o.population == n], metric) for n in (15, 5)]
+        add(1, *by_pop, "OPI-GA at 5", +1)
+        add(2, *_vs_extreme(rn, "levy", metric, True), +1)
+        las = [metric_values(pl[pl.algorithm == a], metric) for a in ("opiga", "las")]
+        add(3, *las, "las", 0)
+        add(4, *_vs_extreme(urban[urban.population == 15], "opiga", metric, True), +1)
+    except (KeyError, ValueError) as e:  # an algorithm, environment or population missing
+        raise MissingData(f"the comparison grid lacks what a claim needs ({e})") from None
+    return pd.DataFrame(rows)
+
+
+def sensitivity_effects(trials: pd.DataFrame, metric: str = "collected") -> pd.DataFrame:
+    """`claim_effects` at every recognition rate of a `sensitivity` run (column
+    `recognition_per_s` added), rates from the highest down."""
+    parts = []
+    for rate, g in sorted(trials.groupby("recognition_per_s"), key=lambda kv: -kv[0]):
+        parts.append(claim_effects(g, metric).assign(recognition_per_s=rate))
+    return pd.concat(parts, ignore_index=True)
+
+
+def comparison_markdown(comparison: pd.DataFrame, metric: str = "collected") -> str:
+    """Environments x populations (rows) by algorithm (columns): mean [95 % t-interval]."""
+    rows = []
+    for (env, n), g in comparison.groupby(["env", "population"]):
+        row = {"environment": ENV_TITLES.get(env, env), "robots": n}
+        for alg in ALGORITHMS:
+            v = metric_values(g[g.algorithm == alg], metric)
+            if v.size >= 2:
+                half = float(stats.t.ppf(0.975, v.size - 1)) * v.std(ddof=1) / math.sqrt(v.size)
+                row[ALGO_TITLES[alg]] = (
+                    f"{v.mean():.2f} [{v.mean() - half:.2f}, {v.mean() + half:.2f}]"
+                )
+        rows.append(row)
+    order = {e: k for k, e in enumerate(ENV_TITLES.values())}
+    table = pd.DataFrame(rows).sort_values(
+        ["environment", "robots"], key=lambda c: c.map(order) if c.name == "environment" else c
+    )
+    return md_table(table)
+
+
+def sensitivity_markdown(effects: pd.DataFrame) -> str:
+    """Claims x recognition rates: effect [95 % interval] and what the interval says."""
+    cell = effects.assign(
+        text=[
+            f"{r.effect:+.2f} [{r.lo:+.2f}, {r.hi:+.2f}] {r.holds}"
+            for r in effects.itertuples(index=False)
+        ]
+    )
+    wide = cell.pivot(index="claim", columns="recognition_per_s", values="text")
+    wide = wide[sorted(wide.columns, reverse=True)]
+    wide = wide.reindex([c for c, _ in CLAIMS if c in wide.index])
+    wide.columns = [f"{c:.3g} /s" for c in wide.columns]
+    return md_table(wide.reset_index())
 
 
 _SAT_TITLES = {
@@ -497,6 +609,9 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
                 "paper": m.get("paper", ""),
                 "status": m.get("status", "?"),
                 "preset": m.get("preset", rc.get("preset", "")),
+                "regime": m.get("regime", ""),
+                "recognition (1/s)": f"{sim.get('robot', {}).get('recognition_per_s', 1.0):.3g}",
+                "headings": sim.get("robot", {}).get("headings", "continuous"),
                 "trials": m.get("trials", ""),
                 "trials per cell": per_cell,
                 "duration (s)": sim.get("duration_s", ""),
@@ -507,7 +622,9 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
     return pd.DataFrame(rows)
 
 
-def render_report(run_dir, manifests, tables, figures, learning, agree, skipped) -> str:
+def render_report(
+    run_dir, manifests, tables, figures, learning, agree, skipped, sensitivity=None
+) -> str:
     """The text of ``report.md``.
 
     Args:
@@ -518,6 +635,7 @@ def render_report(run_dir, manifests, tables, figures, learning, agree, skipped)
         learning: env -> :func:`learning_time_table` result.
         agree: :func:`agreement` result.
         skipped: experiment or figure -> reason, for what could not be built.
+        sensitivity: :func:`sensitivity_effects` of a sensitivity run, or None.
     """
     out = [f"# OPI-GA reproduction report\n\nRun directory: `{run_dir}`\n"]
     if manifests:
@@ -532,14 +650,28 @@ def render_report(run_dir, manifests, tables, figures, learning, agree, skipped)
         per = ", ".join(
             f"{r.experiment} {100 * r.all_collected:.0f} %" for r in sat.itertuples(index=False)
         )
-        out.append(
-            "## Saturation of the paper's metric\n\n"
+        found = (
             f"In {100 * all_share:.1f} % of all {int(sat['trials'].sum())} trials every object "
             f"was delivered to the nest before the trial ended ({per}); the paper's Webots robots "
-            "delivered about 2 of 20 objects in 600 s. `collected` (the paper's metric) therefore "
-            "saturates and hardly separates algorithms; every comparison also shows "
-            "`time_to_half_s`, the time until half of the objects were delivered (lower is "
-            "better; a trial that never got there is counted at its duration).\n\n"
+            "delivered about 2 of 20 objects in 600 s. "
+        )
+        if all_share >= 0.5:
+            found += (
+                "`collected` (the paper's metric) therefore saturates and hardly separates "
+                "algorithms; every comparison also shows `time_to_half_s`, the time until half "
+                "of the objects were delivered (lower is better; a trial that never got there "
+                "is counted at its duration)."
+            )
+        else:
+            found += (
+                "`collected` (the paper's metric) does not saturate here and is the verdict to "
+                "read; `time_to_half_s` is shown too (a trial that never delivered half of its "
+                "objects is counted at its duration, so it ties where few do)."
+            )
+        out.append(
+            "## Saturation of the paper's metric\n\n"
+            + found
+            + "\n\n"
             + md_table(sat.rename(columns=_SAT_TITLES))
             + "\n"
         )
@@ -560,6 +692,13 @@ def render_report(run_dir, manifests, tables, figures, learning, agree, skipped)
         for env, table in learning.items():
             out.append(f"### {ENV_TITLES[env]} (paper Table {2 + ENVS.index(env)})\n")
             out.append(learning_markdown(table, env) + "\n")
+    if "comparison" in tables:
+        out.append("## Comparison: each algorithm's mean with its 95 % interval\n")
+        out.append(
+            "Objects collected per trial (mean [95 % t-interval]) in the comparison experiment, "
+            "so one sees whether the strategies still differ.\n"
+        )
+        out.append(comparison_markdown(tables["comparison"]) + "\n")
     out.append("## Agreement with the paper's findings\n")
     out.append(
         "Verdicts follow the direction of the means ('best'/'worst' must be strictly ahead of "
@@ -573,4 +712,15 @@ def render_report(run_dir, manifests, tables, figures, learning, agree, skipped)
     out.append(md_table(wide) + "\n")
     out.append("### Evidence\n")
     out.append(md_table(agree) + "\n")
+    if sensitivity is not None and not sensitivity.empty:
+        out.append("## Sensitivity: which findings depend on how often robots find things\n")
+        out.append(
+            "The comparison grid at each recognition rate (per s) of the `sensitivity` "
+            "experiment, with the same trial seeds at every rate. Each cell: the claim's "
+            "effect on objects collected (a difference of means; see `claim_effects`), its "
+            "95 % Welch interval, and whether the interval lies on the claim's side of 0 "
+            "(holds), on the other side (fails) or across it (inconclusive); the PL claim "
+            "holds while its interval contains 0.\n"
+        )
+        out.append(sensitivity_markdown(sensitivity) + "\n")
     return "\n".join(out)

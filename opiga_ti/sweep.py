@@ -110,7 +110,8 @@ class Chunk:
 
 
 def cell_key(cell: Cell) -> tuple:
-    """Integers naming a grid cell, for its trials' seeds."""
+    """Integers naming a grid cell, for its trials' seeds. The recognition rate is left
+    out: the sensitivity experiment's rates share seeds (common random numbers)."""
     return (
         string_key(cell.experiment),
         string_key(cell.algorithm),
@@ -123,10 +124,11 @@ def cell_key(cell: Cell) -> tuple:
     )
 
 
-def chunk_name(alg, n, side, phase, scale, duration, piece: int) -> str:
+def chunk_name(alg, n, side, phase, scale, duration, rate, piece: int) -> str:
     """A chunk's file stem: readable, free of dots, and distinct for every group key
-    (the digest covers the exact side, scale and duration that the rounded parts hide)."""
-    exact = repr((alg, n, float(side), phase, float(scale), duration)).encode()
+    (the digest covers the exact side, scale, duration and recognition rate that the
+    rounded parts hide)."""
+    exact = repr((alg, n, float(side), phase, float(scale), duration, rate)).encode()
     digest = hashlib.sha256(exact).hexdigest()[:8]
     return f"{alg}-n{n}-side{round(side * 1000)}mm-{phase}-{digest}-{piece}"
 
@@ -148,17 +150,22 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
             cell.phase,
             cell.layout_scale,
             cell.duration_s,
+            cell.recognition_per_s,
         )
         groups.setdefault(key, []).append(cell)
     chunks = []
-    for (alg, n, side, phase, scale, duration), members in groups.items():
+    for (alg, n, side, phase, scale, duration, rate), members in groups.items():
         layout = scaled_layout(base.layout, scale)
+        robot = base.robot
+        if rate is not None:
+            robot = dataclasses.replace(robot, recognition_per_s=rate)
         config = base.replace(
             algorithm=alg,
             n_robots=n,
             env=members[0].env,
             layout=dataclasses.replace(layout, side_m=side),
             duration_s=duration or base.duration_s,
+            robot=robot,
         )
         objects = max(128, 2 * layout.n_objects, 10 * layout.n_clusters)
         per_trial = ROBOT_BYTES * n + OBJECT_BYTES * objects + 4 * config.scaam.cells_per_side**2
@@ -180,8 +187,8 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
             pieces.append(current)
         start_from = members[0].start_from_phase
         for k, piece in enumerate(pieces):
-            name = chunk_name(alg, n, side, phase, scale, duration, k)
-            source = start_from and chunk_name(alg, n, side, start_from, scale, duration, k)
+            name = chunk_name(alg, n, side, phase, scale, duration, rate, k)
+            source = start_from and chunk_name(alg, n, side, start_from, scale, duration, rate, k)
             config_k = config.replace(n_trials=sum(p[2] for p in piece))
             chunks.append(Chunk(name, piece, config_k, source))
     names = [c.name for c in chunks]
@@ -217,6 +224,7 @@ GRID_KEYS = [
     "algorithm",
     "population",
     "learning_time_s",
+    "recognition_per_s",
     "trial",
 ]
 
@@ -265,6 +273,7 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
             "phase": [c.phase for c, _, n in chunk.cells for _ in range(n)],
             "batch_trial": np.arange(chunk.n_trials),
             "trial_index": trial_in_cell,
+            "recognition_per_s": chunk.config.robot.recognition_per_s,
         }
     )
     trials = pd.concat([labels, result.trials.drop(columns=["trial"])], axis=1)
@@ -348,7 +357,16 @@ def assemble(out: Path, chunks: list[Chunk], trace_every: int) -> dict[str, pd.D
     return {table: pd.concat(dfs, ignore_index=True) for table, dfs in parts.items()}
 
 
-SORT_KEYS = ["experiment", "phase", "env", "algorithm", "population", "learning_time_s", "trial"]
+SORT_KEYS = [
+    "experiment",
+    "phase",
+    "env",
+    "algorithm",
+    "population",
+    "learning_time_s",
+    "recognition_per_s",
+    "trial",
+]
 TIMING_COLUMNS = ["chunk", "chunk_wall_s", "throughput_robot_steps_per_s"]
 
 
@@ -513,9 +531,16 @@ def parse_args(argv):
 def main(argv=None) -> int:
     args = parse_args(argv)
     base, sweep = preset(args.preset)
+    regime = check_regime(args.regime or PRESET_REGIME[args.preset])
+    profile = load_profile(args.profile) if regime == "paper" else None
+    base = in_regime(base, regime, args.profile)
     if args.list:
         for name in EXPERIMENTS:
-            exp = build(name, base, sweep)
+            try:
+                exp = build(name, base, sweep)
+            except ConfigError as exc:  # an experiment this regime cannot run
+                print(f"{name:<15} ({exc})")
+                continue
             trials = sum(c.n_trials for c in exp.cells)
             print(
                 f"{name:<15} {exp.paper:<15} {len(exp.cells):>3} cells {trials:>5} trials  "
@@ -531,9 +556,6 @@ def main(argv=None) -> int:
     for name in names:
         if name not in EXPERIMENTS:
             fail(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
-    regime = check_regime(args.regime or PRESET_REGIME[args.preset])
-    profile = load_profile(args.profile) if regime == "paper" else None
-    base = in_regime(base, regime, args.profile)
     if args.config:  # after the regime: a config file can still set any knob
         base, sweep = load_config_file(args.config, base, sweep)
     # A flag given on the command line wins over the config file; one not given leaves it.

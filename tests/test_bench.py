@@ -16,7 +16,10 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     assert rc == 0
     records = json.loads(out.read_text())
     cases = [r["case"] for r in records]
-    assert cases.count("paper regime") == 5
+    assert cases.count("paper regime") == 10  # 5 controllers in each of the two regimes
+    paper_rows = [r for r in records if r["case"] == "paper regime"]
+    assert [r["regime"] for r in paper_rows] == ["paper"] * 5 + ["ideal"] * 5
+    assert {r["regime"] for r in records} == {"paper", "ideal"}
     assert sum(c.startswith("without ") for c in cases) == 3
     scaling = [r for r in records if r["case"] == "scaling"]
     assert {(r["robots"], r["env"]) for r in scaling} == {(2000, "rn"), (2000, "urban")}
@@ -28,7 +31,7 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     assert all(r["cpu_ns_per_robot_step"] > 0 for r in scaling)
     assert all(0 < r["cores"] <= (os.cpu_count() or 1) + 0.25 for r in scaling)
     assert all(r["repeats"] == 10 for r in scaling)  # 2000 robots: 10x --repeat 1
-    assert "scaling: one trial" in capsys.readouterr().out
+    assert "scaling (paper): one trial" in capsys.readouterr().out
 
 
 def test_small_scaling_cases_repeat_more():

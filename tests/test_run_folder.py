@@ -7,13 +7,14 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from opiga_ti import figures, sweep
 from opiga_ti.cli import run_cli
 from opiga_ti.config import SimConfig
 from opiga_ti.experiments import EXPERIMENTS, Cell
+from opiga_ti.regimes import in_regime
 
 # Every experiment, small, with a memory budget so tiny that every trial is a chunk of its own.
 SPLIT = """
@@ -39,6 +40,8 @@ scaling_populations = [4, 15]
 scaling_trials = 2
 scaling_duration_s = 3.0
 scaling_envs = ["rn"]
+sensitivity_steps = 2
+sensitivity_trials = 1
 """
 TABLES = ("trials", "generations", "trace")
 
@@ -66,12 +69,14 @@ def split_run(tmp_path_factory):
 @pytest.mark.parametrize("name", EXPERIMENTS)
 def test_split_chunks_give_every_planned_row(split_run, name):
     config, run = split_run
-    base, grid = sweep.load_config_file(config, *sweep.preset("paper"))
+    paper, grid = sweep.preset("paper")
+    base, grid = sweep.load_config_file(config, in_regime(paper, "paper"), grid)
     cells = sweep.build(name, base, grid).cells
     trials = pd.read_parquet(run / name / "trials.parquet")
     assert len(trials) == sum(c.n_trials for c in cells)
     # Every (cell, trial) once: no chunk overwrote another.
-    keys = ["phase", "algorithm", "env", "population", "learning_time_s", "trial"]
+    keys = ["phase", "algorithm", "env", "population", "learning_time_s", "recognition_per_s"]
+    keys.append("trial")
     assert not trials.duplicated(keys).any()
     chunks = sweep.plan_chunks(cells, base, grid.memory_budget_mb)
     assert len(chunks) == len(trials)  # the budget split every trial into its own chunk
@@ -160,6 +165,8 @@ def kill_setup(split_run):
     max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
 @given(kill_at=st.integers(min_value=0, max_value=10_000), torn=st.booleans())
+@example(kill_at=0, torn=True)  # the first manifest, before any folder exists
+@example(kill_at=-1, torn=False)  # the last write: the final manifest
 def test_a_sweep_killed_at_any_write_resumes_to_the_same_tables(kill_setup, kill_at, torn):
     """Kill at the k-th file write (before its rename; `torn`: after writing its temporary
     file), then run the same command again: the tables equal an uninterrupted run's."""
@@ -172,6 +179,7 @@ def test_a_sweep_killed_at_any_write_resumes_to_the_same_tables(kill_setup, kill
         calls.append(path)
         if len(calls) - 1 == kill_at:
             if torn:
+                path.parent.mkdir(parents=True, exist_ok=True)
                 write(path.with_name(f".{path.name}.tmp-killed"))
             raise Killed
         original(path, write)

@@ -1,0 +1,90 @@
+"""The sensitivity experiment (beyond the paper): rates from always down to the calibrated
+one, common random numbers across rates, claim effects with Welch intervals, figure and
+report section."""
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy import stats
+
+from opiga_ti import ConfigError, sweep
+from opiga_ti.cli import run_cli
+from opiga_ti.experiments import sensitivity_rates
+from opiga_ti.report import CLAIMS, claim_effects
+
+
+def test_rates_run_evenly_in_log_from_always_down_to_the_lowest():
+    np.testing.assert_allclose(sensitivity_rates(1e-4, 5), [1, 1e-1, 1e-2, 1e-3, 1e-4])
+    for bad in (1.0, 0.0):
+        with pytest.raises(ConfigError, match="use --regime paper"):
+            sensitivity_rates(bad, 5)
+
+
+def _grid(values: dict) -> pd.DataFrame:
+    """A comparison grid: values[(alg, env, pop)] -> objects collected per trial."""
+    rows = [
+        dict(algorithm=a, env=e, population=n, collected=v, duration_s=600.0)
+        for (a, e, n), vs in values.items()
+        for v in vs
+    ]
+    return pd.DataFrame(rows)
+
+
+def test_claim_effects_are_differences_of_means_with_welch_intervals():
+    values = {}
+    for alg, base in (("opiga", 1.0), ("crw", 3.0), ("levy", 5.0), ("las", 1.0)):
+        for env in ("rn", "pl", "urban"):
+            for n in (5, 15):
+                values[(alg, env, n)] = [base, base + 1, base + 2, base + n / 5]
+    effects = claim_effects(_grid(values)).set_index("claim")
+    worst = effects.loc[CLAIMS[0][0]]  # OPI-GA vs the worst other (LAS, tied low) in RN at 5
+    assert worst.rival == "las" and worst.effect == 0.0 and worst.holds == "inconclusive"
+    levy = effects.loc[CLAIMS[2][0]]
+    a = np.array(values[("levy", "rn", 5)] + values[("levy", "rn", 15)])
+    b = np.array(values[("crw", "rn", 5)] + values[("crw", "rn", 15)])
+    welch = stats.ttest_ind(a, b, equal_var=False).confidence_interval(0.95)
+    assert levy.rival == "crw" and levy.holds == "holds"
+    assert math.isclose(levy.effect, a.mean() - b.mean())
+    assert math.isclose(levy.lo, welch.low) and math.isclose(levy.hi, welch.high)
+    assert effects.loc[CLAIMS[3][0]].holds == "holds"  # OPI-GA = LAS in PL: 0 inside
+    assert effects.loc[CLAIMS[4][0]].holds == "fails"  # OPI-GA far below Levy in Urban
+
+
+SMALL = """
+duration_s = 30.0
+[sweep]
+algorithms = ["opiga", "crw", "levy", "las"]
+comparison_populations = [5, 15]
+sensitivity_trials = 3
+sensitivity_steps = 2
+"""
+
+
+def test_the_experiment_runs_with_shared_seeds_and_gives_its_figure(tmp_path):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text(SMALL)
+    run = tmp_path / "run"
+    flags = ["--experiment", "sensitivity", "--preset", "quick", "--regime", "paper"]
+    argv = ["--no-progress", *flags, "--config", str(cfg), "--out", str(run)]
+    assert run_cli(sweep.main, argv) == 0
+    assert (run / "sensitivity" / "trials.parquet").is_file()
+    trials = pd.read_parquet(run / "sensitivity" / "trials.parquet")
+    rates = sorted(trials["recognition_per_s"].unique())
+    assert len(rates) == 2 and rates[1] == 1.0 and rates[0] < 1e-2
+    assert len(trials) == 2 * 4 * 3 * 2 * 3
+    keys = ["algorithm", "env", "population", "trial"]
+    low, high = (trials[trials.recognition_per_s == r].sort_values(keys) for r in rates)
+    np.testing.assert_array_equal(low["seed"].to_numpy(), high["seed"].to_numpy())
+    assert high["collected"].sum() > low["collected"].sum()
+    assert (run / "figures" / "fig_sensitivity.png").is_file()
+    report = (run / "report.md").read_text()
+    assert "## Sensitivity: which findings depend on how often robots find things" in report
+    assert "fig_sensitivity.png" in report
+
+
+def test_the_ideal_regime_has_no_rate_to_vary(tmp_path, capsys):
+    flags = ["--experiment", "sensitivity", "--preset", "quick", "--out", str(tmp_path / "o")]
+    assert run_cli(sweep.main, ["--no-progress", "--no-figures", *flags]) == 2
+    assert "use --regime paper" in capsys.readouterr().err
