@@ -345,13 +345,13 @@ def assemble(out: Path, chunks: list[Chunk], trace_every: int) -> dict[str, pd.D
     for chunk in chunks:
         for table, rows in planned_rows(chunk, trace_every).items():
             path = chunk_file(out, chunk.name, table)
+            redo = f"delete {path.parent}/{chunk.name}.* and run the same command again"
             if not path.is_file():
-                raise ConfigError(f"{path} is missing; run the same command again to redo it")
+                raise ConfigError(f"{path} is missing; {redo}")
             df = pd.read_parquet(path)
             if len(df) != rows:
                 raise ConfigError(
-                    f"{path} holds {len(df)} rows where the plan needs {rows}; "
-                    "delete it and run the same command again"
+                    f"{path} holds {len(df)} rows where the plan needs {rows}; {redo}"
                 )
             parts.setdefault(table, []).append(df)
     return {table: pd.concat(dfs, ignore_index=True) for table, dfs in parts.items()}

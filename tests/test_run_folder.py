@@ -114,6 +114,12 @@ def test_a_chunk_that_lost_rows_stops_the_manifest_short_of_complete(tmp_path, c
     assert err.count("\n") == 1 and "rows where the plan needs" in err and chunk.name in err
     manifest = json.loads((tmp_path / "run" / "encounters" / "manifest.json").read_text())
     assert manifest["status"] == "running"
+    # Doing what the error says (delete the chunk's files, run again) completes the run.
+    for path in chunk.parent.glob(chunk.name.split(".")[0] + ".*"):
+        path.unlink()
+    assert _sweep(tmp_path / "run", config, "encounters") == 0
+    manifest = json.loads((tmp_path / "run" / "encounters" / "manifest.json").read_text())
+    assert manifest["status"] == "complete" and manifest["rows"]["trials"] == 3
 
 
 def test_figures_refuse_a_run_whose_tables_do_not_match_the_manifest(split_run, tmp_path, capsys):
