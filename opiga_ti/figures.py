@@ -94,33 +94,37 @@ def load_run(run_dir) -> RunData:
         raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
     data = RunData(root)
     for name in EXPERIMENTS:
-        folder = root / name
-        try:
-            manifest = json.loads((folder / "manifest.json").read_text())
-        except (OSError, ValueError):
-            manifest = None
-        if isinstance(manifest, dict):
+        manifest, tables, reason = _read_experiment(root / name)
+        if manifest is not None:
             data.manifests[name] = manifest
-        if not folder.is_dir():
-            data.missing[name] = "no folder"
-        elif manifest is None:
-            data.missing[name] = "no readable manifest.json"
-        elif manifest.get("status") != "complete":
-            data.missing[name] = f"manifest status {manifest.get('status')!r}, not complete"
-        elif not isinstance(manifest.get("rows"), dict):
-            data.missing[name] = "manifest without row counts (an older sweep); run it again"
+        if tables is None:
+            data.missing[name] = reason
         else:
-            tables = _read_checked(folder, manifest["rows"])
             data.trials[name] = tables["trials"]
             if "generations" in tables:
                 data.generations[name] = tables["generations"]
     return data
 
 
-def _read_checked(folder: Path, rows: dict) -> dict[str, pd.DataFrame]:
-    """The tables a complete manifest lists, each holding the rows it says; else ConfigError."""
+def _read_experiment(folder: Path, wanted=("trials", "generations")):
+    """(manifest or None, tables or None, why the tables are None) of one experiment.
+
+    Tables come only from a complete manifest with row counts, each holding the rows it
+    says (else ConfigError); `wanted` names the tables to read (trials always).
+    """
+    try:
+        manifest = json.loads((folder / "manifest.json").read_text())
+    except (OSError, ValueError):
+        manifest = None
+    if not isinstance(manifest, dict):
+        return None, None, "no folder" if not folder.is_dir() else "no readable manifest.json"
+    if manifest.get("status") != "complete":
+        return manifest, None, f"manifest status {manifest.get('status')!r}, not complete"
+    rows = manifest.get("rows")
+    if not isinstance(rows, dict):
+        return manifest, None, "manifest without row counts (an older sweep); run it again"
     tables = {}
-    for table in ("trials", "generations"):
+    for table in wanted:
         if table not in rows and table != "trials":
             continue
         path = folder / f"{table}.parquet"
@@ -134,7 +138,7 @@ def _read_checked(folder: Path, rows: dict) -> dict[str, pd.DataFrame]:
                 f"{path} holds {len(tables[table])} rows, its manifest says {rows.get(table)}: "
                 "the run is damaged; rerun the sweep"
             )
-    return tables
+    return manifest, tables, None
 
 
 # ----------------------------------------------------------------------------- drawing helpers
@@ -673,14 +677,8 @@ def fig_sensitivity(effects: pd.DataFrame):
 
 def _checked_trials(root: Path, name: str) -> pd.DataFrame | None:
     """A beyond-the-paper experiment's trials table, if complete and of the manifest's size."""
-    folder = root / name
-    try:
-        manifest = json.loads((folder / "manifest.json").read_text())
-    except (OSError, ValueError):
-        return None
-    if manifest.get("status") != "complete" or not isinstance(manifest.get("rows"), dict):
-        return None
-    return _read_checked(folder, {"trials": manifest["rows"].get("trials")})["trials"]
+    _, tables, _ = _read_experiment(root / name, wanted=("trials",))
+    return None if tables is None else tables["trials"]
 
 
 def build_all(run_dir) -> dict:

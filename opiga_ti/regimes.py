@@ -18,11 +18,7 @@ from pathlib import Path
 
 from .config import HEADINGS, SimConfig
 from .errors import ConfigError
-
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+from .values import read_toml
 
 REGIMES = ("paper", "ideal")
 PROFILE_PATH = Path(__file__).resolve().parent / "profiles" / "paper.toml"
@@ -51,14 +47,7 @@ def check_regime(regime: str) -> str:
 def load_profile(path=None) -> dict:
     """The profile's values (`PROFILE_KEYS`), checked; ConfigError if unusable."""
     path = Path(path or PROFILE_PATH)
-    try:
-        data = tomllib.loads(path.read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"profile {path} not found; run python -m opiga_ti.calibrate") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"profile {path} cannot be read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"profile {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "profile", "; run python -m opiga_ti.calibrate")
     profile = data.get("profile")
     if not isinstance(profile, dict):
         raise ConfigError(f"profile {path} has no [profile] table")

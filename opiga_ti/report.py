@@ -404,18 +404,18 @@ def agreement(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
 
 def _diff_ci(a, b, level: float = 0.95) -> tuple[float, float, float]:
-    """mean(a) - mean(b) and its Welch t-interval (NaN bounds with under 2 trials a side)."""
+    """mean(a) - mean(b) and its Welch t-interval (NaN bounds with under 2 trials a side;
+    the point itself when neither sample varies)."""
     a, b = np.asarray(a, float), np.asarray(b, float)
     diff = float(a.mean() - b.mean())
     if a.size < 2 or b.size < 2:
         return diff, math.nan, math.nan
-    va, vb = a.var(ddof=1) / a.size, b.var(ddof=1) / b.size
-    se = math.sqrt(va + vb)
-    if se == 0:
+    if np.ptp(a) == 0 and np.ptp(b) == 0:
         return diff, diff, diff
-    df = (va + vb) ** 2 / (va**2 / (a.size - 1) + vb**2 / (b.size - 1))
-    half = float(stats.t.ppf(0.5 + level / 2, df)) * se
-    return diff, diff - half, diff + half
+    with warnings.catch_warnings():  # one constant sample: scipy warns, the interval holds
+        warnings.simplefilter("ignore", RuntimeWarning)
+        ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(level)
+    return diff, float(ci.low), float(ci.high)
 
 
 def _vs_extreme(d, target, metric, want_best: bool) -> tuple[np.ndarray, np.ndarray, str]:

@@ -45,11 +45,7 @@ from .layouts import generate_layout
 from .regimes import REGIMES, check_regime, in_regime, load_profile
 from .rng import string_key, trial_seeds
 from .simulator import simulate
-
-try:  # Python 3.11+
-    import tomllib
-except ModuleNotFoundError:  # pragma: no cover
-    import tomli as tomllib
+from .values import read_toml
 
 ROBOT_BYTES = 400  # per robot slot: ~70 four-byte fields plus sensing buffers
 OBJECT_BYTES = 24
@@ -472,14 +468,7 @@ def load_config_file(path: str, base: SimConfig, sweep: SweepConfig):
         ConfigError: unreadable or invalid TOML, an unknown key, a bad value, or a key
             the grids set per cell (`GRID_SET_KEYS`).
     """
-    try:
-        data = tomllib.loads(Path(path).read_text())
-    except FileNotFoundError:
-        raise ConfigError(f"config file {path} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ConfigError(f"config file {path} cannot be read: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ConfigError(f"config file {path} is not valid TOML: {exc}") from None
+    data = read_toml(path, "config file")
     for key, reason in GRID_SET_KEYS.items():
         if key in data:
             raise ConfigError(f"config key {key!r} is not used by a sweep: {reason}")

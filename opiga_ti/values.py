@@ -24,10 +24,16 @@ import dataclasses
 import math
 import numbers
 import typing
+from pathlib import Path
 
 import numpy as np
 
 from .errors import ConfigError
+
+try:  # Python 3.11+
+    import tomllib
+except ModuleNotFoundError:  # pragma: no cover
+    import tomli as tomllib
 
 SEED_LIMIT = 2**32
 Seed = typing.NewType("Seed", int)  # annotation of a seed field: an integer in 0 .. 2**32 - 1
@@ -138,3 +144,16 @@ def merge(base, overrides: dict, prefix: str = ""):
         else:
             changes[key] = value
     return dataclasses.replace(base, **changes)
+
+
+def read_toml(path, what: str, missing_hint: str = "") -> dict:
+    """The tables of a TOML file; ConfigError naming it as `what` ("config file", ...)
+    if it is missing (with `missing_hint` appended), unreadable or not valid TOML."""
+    try:
+        return tomllib.loads(Path(path).read_text())
+    except FileNotFoundError:
+        raise ConfigError(f"{what} {path} not found{missing_hint}") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ConfigError(f"{what} {path} cannot be read: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(f"{what} {path} is not valid TOML: {exc}") from None
