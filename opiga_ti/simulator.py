@@ -23,6 +23,7 @@ from .values import convert, seed_array
 
 codes = kernels.codes
 _S_START_HEADING = 900
+_COMPASS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # headings 0..270 deg
 PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
 PROGRESS_EVERY = 1024  # steps between progress callbacks
 REPORT_TIMES_S = (10, 30, 60, 150, 300)  # collections are also reported at these times
@@ -300,14 +301,11 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     world.pos.from_numpy(pos)
     world.pos_prev.from_numpy(pos)
     u = uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, _S_START_HEADING)
-    angle = 2 * np.pi * u
-    if config.robot.headings == "compass4":
-        angle = np.floor(4 * u) * (np.pi / 2)
     dirv = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
-    dirv[:T, :N, 0] = np.cos(angle)
-    dirv[:T, :N, 1] = np.sin(angle)
-    if config.robot.headings == "compass4":
-        dirv = np.rint(dirv)  # exact axis vectors, not cos(pi / 2) = 6e-17
+    if config.robot.headings == "compass4":  # the kernels' _func_compass_angle, in numpy
+        dirv[:T, :N] = _COMPASS[np.floor(4 * u).astype(np.int64)]
+    else:
+        dirv[:T, :N] = np.stack([np.cos(2 * np.pi * u), np.sin(2 * np.pi * u)], axis=-1)
     dirv[T:, :, 0] = 1.0
     dirv[:, N:, 0] = 1.0
     world.dirv.from_numpy(dirv)
