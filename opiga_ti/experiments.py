@@ -204,6 +204,13 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
     seed = base.env_seed
     lt = {env: base.opiga.learning_time_s or DEFAULT_LEARNING_TIME_S[env] for env in sweep.envs}
     cells = []
+    # The comparison grid: every algorithm x population x environment.
+    grid = [
+        (alg, n, env)
+        for alg in sweep.algorithms
+        for n in sweep.comparison_populations
+        for env in sweep.envs
+    ]
     if name == "learning-time":
         for env in sweep.envs:
             for t in sweep.learning_times_s:
@@ -220,12 +227,8 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                     )
                 )
     elif name == "comparison":
-        for alg in sweep.algorithms:
-            for n in sweep.comparison_populations:
-                for env in sweep.envs:
-                    cells.append(
-                        Cell(name, alg, env, n, lt[env], seed, side, sweep.comparison_trials)
-                    )
+        for alg, n, env in grid:
+            cells.append(Cell(name, alg, env, n, lt[env], seed, side, sweep.comparison_trials))
     elif name == "generalization":
         first, second = sweep.generalization_seeds
         for alg in sweep.algorithms:
@@ -293,21 +296,9 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                     )
     elif name == "sensitivity":
         for rate in sensitivity_rates(base.robot.recognition_per_s, sweep.sensitivity_steps):
-            for alg in sweep.algorithms:
-                for n in sweep.comparison_populations:
-                    for env in sweep.envs:
-                        cells.append(
-                            Cell(
-                                name,
-                                alg,
-                                env,
-                                n,
-                                lt[env],
-                                seed,
-                                side,
-                                sweep.sensitivity_trials,
-                                recognition_per_s=rate,
-                            )
-                        )
+            for alg, n, env in grid:
+                trials = sweep.sensitivity_trials
+                cell = Cell(name, alg, env, n, lt[env], seed, side, trials, recognition_per_s=rate)
+                cells.append(cell)
     paper, description = _DESCRIPTIONS[name]
     return Experiment(name, paper, description, tuple(cells))
