@@ -635,11 +635,11 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     elif w.avoid_timer[t, i] == 0:
         if state == APPROACHING:
             _func_steer(w, t, i, w.obj[lay, w.target[t, i]] - p)
-        elif w.ip[IP_COMPASS] == 1:
-            home = _func_home_direction(w, lay, p)
-            w.dirv[t, i] = _func_axis_leg(w.dirv[t, i], home, HOME_LEG_TOL)
         else:
-            w.dirv[t, i] = _func_home_direction(w, lay, p)
+            home = _func_home_direction(w, lay, p)
+            if w.ip[IP_COMPASS] == 1:
+                home = _func_axis_leg(w.dirv[t, i], home, HOME_LEG_TOL)
+            w.dirv[t, i] = home
 
     moved = 0.0
     if w.dirv[t, i].dot(d_old) > 0.9:
