@@ -9,13 +9,6 @@ SEARCHING = 0
 APPROACHING = 1
 HOMING = 2
 
-# Controllers: which in-kernel search logic a run compiles.
-CTRL_CRW = 0
-CTRL_LEVY = 1
-CTRL_OPIGA = 2
-CTRL_LAS = 3
-CTRL_SCAAM = 4
-
 # OPI-GA strategies (index into the behaviour PMF).
 FORWARD = 0
 CIRCULAR = 1

@@ -8,7 +8,8 @@ over robots) give the same result:
    (body within the collision distance of an obstacle or robot, so any
    sensor reading under it is contact too, whatever the heading; released
    only past a larger distance), LED
-   encounters (onset of a pair within range) with the fitness exchange, SCAAM marks.
+   encounters (onset of a pair within range) with the fitness exchange, the
+   controller's `sensed` hook (SCAAM marks).
 2. `_func_act`: collision counting (rising edge), controller clocks, pickup
    candidate and claim (lowest robot id wins), camera detection, steering,
    obstacle avoidance, motion, drop in the nest.
@@ -32,14 +33,10 @@ from .codes import (
     ABLATE_PAIRS,
     ABLATE_RAYS,
     APPROACHING,
-    CTRL_OPIGA,
-    CTRL_SCAAM,
     EV_COLLISION,
     EV_DROP,
     EV_ENCOUNTER,
     EV_PICKUP,
-    FP_ALPHA_COLLECT,
-    FP_ALPHA_COLLISION,
     FP_AVOID_DIST,
     FP_CAMERA_COS,
     FP_CAMERA_RANGE,
@@ -86,15 +83,7 @@ from .geometry import (
     _func_trace_static,
 )
 from .rng import _func_uniform
-from .steering import (
-    _func_clock,
-    _func_moved,
-    _func_on_drop,
-    _func_on_pickup,
-    _func_scaam_mark,
-    _func_search,
-    _func_steer,
-)
+from .steering import _func_steer
 
 NO_CLAIM = 2**30
 STUCK_TURNS = 3
@@ -104,29 +93,11 @@ HOME_LEG_TOL = 0.05
 
 
 @ti.func
-def _func_fitness(w: ti.template(), t, j):
-    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0): the paper's fitness, as printed."""
-    f = w.fp[FP_ALPHA_COLLECT] * ti.cast(w.c_g[t, j], ti.f32)
-    if w.e_g[t, j] > 0:
-        f += w.fp[FP_ALPHA_COLLISION] / ti.cast(w.e_g[t, j], ti.f32)
-    return f
-
-
-@ti.func
 def _func_encounter(w: ti.template(), t, i, f_j, r_j, ctrl: ti.template()):
-    """Robot i sees the LED of robot r_j (fitness f_j): count it and, for OPI-GA (the
-    only reader of the per-generation encounter counters), remember r_j if fitter
-    than every robot met so far."""
+    """Robot i sees the LED of robot r_j (fitness f_j): count it, tell the controller."""
     w.encounters[t, i] += 1
     w.events[t, i] |= EV_ENCOUNTER
-    if ti.static(ctrl == CTRL_OPIGA):
-        w.enc_g[t, i] += 1
-        if f_j > _func_fitness(w, t, i):
-            w.enc_fit_g[t, i] += 1
-            # Equal fitness: the lower id, so the result does not depend on meeting order.
-            if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
-                w.mate[t, i] = r_j
-                w.mate_f[t, i] = f_j
+    ctrl.met(w, t, i, f_j, r_j)
 
 
 @ti.func
@@ -204,8 +175,7 @@ def _func_sense_end(w: ti.template(), t, i, step, rd, gap, ctrl: ti.template()):
     w.reading[t, i, 1] = rd[1]
     w.reading[t, i, 2] = rd[2]
     w.contact[t, i] = contact
-    if ti.static(ctrl == CTRL_SCAAM):
-        _func_scaam_mark(w, t, i, step)
+    ctrl.sensed(w, t, i, step)
 
 
 @ti.func
@@ -222,7 +192,7 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
             rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.pos_prev[t, j], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
-                _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j], ctrl)
+                _func_encounter(w, t, i, ctrl.fitness(w, t, j), w.rid[t, j], ctrl)
     _func_sense_end(w, t, i, step, rd, gap, ctrl)
 
 
@@ -343,8 +313,8 @@ def _func_scatter(w: ti.template(), t, i, resolve_step, ctrl: ti.template()):
     w.robot_block[t, i] = ti.Vector([f0, c0, f1 - c0, me, c0 + c1 - 1])
     w.snap_pos[t, s] = w.pos[t, i]
     w.snap_prev[t, s] = w.pos_prev[t, i]
-    if ti.static(ctrl == CTRL_OPIGA):
-        w.snap_fit[t, s] = _func_fitness(w, t, i)
+    if ti.static(ctrl.shares_fitness):
+        w.snap_fit[t, s] = ctrl.fitness(w, t, i)
     w.snap_rid[t, s] = w.rid[t, i]
 
 
@@ -395,7 +365,7 @@ def _func_sense_pair_into(w: ti.template(), t, i, j, step, p, q, d2, ctrl: ti.te
     w.reading[t, i, 2] = rd[2]
     w.gap[t, i] = ti.min(w.gap[t, i], g)
     if onset == 1:
-        _func_encounter(w, t, i, _func_fitness(w, t, j), w.rid[t, j], ctrl)
+        _func_encounter(w, t, i, ctrl.fitness(w, t, j), w.rid[t, j], ctrl)
 
 
 @ti.func
@@ -568,7 +538,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         w.events[t, i] |= EV_COLLISION
     w.contact_prev[t, i] = contact
 
-    _func_clock(w, t, i, step, ctrl)
+    ctrl.clock(w, t, i, step)
 
     p = w.pos[t, i]
     d_old = w.dirv[t, i]
@@ -631,7 +601,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     w.state[t, i] = state
 
     if state == SEARCHING:
-        _func_search(w, t, i, step, ctrl)
+        ctrl.search(w, t, i, step)
     elif w.avoid_timer[t, i] == 0:
         if state == APPROACHING:
             _func_steer(w, t, i, w.obj[lay, w.target[t, i]] - p)
@@ -668,7 +638,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     if w.avoid_timer[t, i] > 0:
         w.avoid_timer[t, i] -= 1
     w.pos_prev[t, i] = p
-    _func_moved(w, t, i, moved, ctrl)
+    ctrl.moved(w, t, i, moved)
 
     if state == HOMING:
         nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
@@ -681,7 +651,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
             w.state[t, i] = SEARCHING
             w.dirv[t, i] = -w.dirv[t, i]
             w.events[t, i] |= EV_DROP
-            _func_on_drop(w, t, i, step, ctrl)
+            ctrl.on_drop(w, t, i, step)
 
 
 @ti.func
@@ -699,4 +669,4 @@ def _func_resolve(w: ti.template(), t, i, step, ctrl: ti.template()):
             w.state[t, i] = HOMING
             w.avoid_timer[t, i] = 0
             w.events[t, i] |= EV_PICKUP
-            _func_on_pickup(w, t, i, step, w.obj[w.layout_of[t], o], ctrl)
+            ctrl.on_pickup(w, t, i, step, w.obj[w.layout_of[t], o])

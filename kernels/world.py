@@ -16,7 +16,8 @@ Two schedules run the same `@ti.func` physics (kernels/physics.py):
 from dataclasses import dataclass
 
 from .backend import Field, MatrixField, current_arch, ti
-from .codes import CTRL_SCAAM, IP_ROBOT_BINS, IP_SCAAM_EVERY, N_FP, N_IP, N_STRATEGIES
+from .codes import IP_ROBOT_BINS, N_FP, N_IP
+from .controller import FieldSpec
 from .physics import (
     NO_CLAIM,
     _func_act,
@@ -30,7 +31,6 @@ from .physics import (
     _func_sense_cells,
     _func_sense_trial,
 )
-from .steering import _func_scaam_evaporate
 
 (
     PHASE_COUNT,
@@ -49,6 +49,34 @@ from .steering import _func_scaam_evaporate
 FILE_CPU = (PHASE_COUNT_TRIAL, PHASE_SCATTER)
 FILE_GPU = (PHASE_COUNT, PHASE_COLUMN_TOTALS, PHASE_COLUMN_STARTS, PHASE_SCATTER)
 ALL_PAIRS_STEP = (PHASE_SENSE_ALL, PHASE_ACT, PHASE_RESOLVE)
+
+
+# The world's own per-robot fields, (T, N, *extra), with the value each starts a run at
+# (pos, pos_prev, dirv and rid are then written from the start state).
+ROBOT_FIELDS = (
+    FieldSpec("pos", "vec2"),  # m
+    FieldSpec("pos_prev", "vec2"),  # m, before the last move
+    FieldSpec("dirv", "vec2"),  # unit heading
+    FieldSpec("speed"),  # m/s
+    FieldSpec("state", "i32"),  # SEARCHING, APPROACHING or HOMING
+    FieldSpec("carried", "i32", reset=-1),  # object carried, or -1
+    FieldSpec("target", "i32", reset=-1),  # object approached, or -1
+    FieldSpec("candidate", "i32", reset=-1),  # object claimed this step, or -1
+    FieldSpec("avoid_timer", "i32"),  # steps
+    FieldSpec("stuck", "i32"),  # avoidance turns in a row without moving
+    FieldSpec("contact", "i32"),
+    FieldSpec("gap"),  # m, nearest body gap (fused sensing scratch)
+    FieldSpec("contact_prev", "i32"),
+    FieldSpec("rid", "i32"),  # the robot's id (slot order may change)
+    FieldSpec("reading", extra=(3,)),  # m: left, front, right
+    FieldSpec("collected", "i32"),
+    FieldSpec("pickups", "i32"),
+    FieldSpec("collisions", "i32"),
+    FieldSpec("encounters", "i32"),
+    FieldSpec("events", "i32"),  # EV_* bits since the last sync
+    FieldSpec("c_g", "i32"),  # deliveries this generation (reset by the GA)
+    FieldSpec("e_g", "i32"),  # collisions this generation (reset by the GA)
+)
 
 
 @dataclass(frozen=True)
@@ -73,17 +101,14 @@ class World:
         objects: objects-per-layout capacity O.
         layouts: layout capacity L.
         grid: obstacle-grid cells per side G.
-        las_cells: LAS cells (per side squared); 1 when LAS is not used.
-        scaam_cells: SCAAM cells per side; 1 when SCAAM is not used.
+        spatial: None (grid obstacles, all-pairs neighbours) or a SpatialCapacity.
+        fields: the controller's own fields (`FieldSpec`s), beside `ROBOT_FIELDS`.
     """
 
-    def __init__(
-        self, trials, robots, objects, layouts, grid, las_cells=1, scaam_cells=1, spatial=None
-    ):
-        self.capacity = (trials, robots, objects, layouts, grid, las_cells, scaam_cells, spatial)
+    def __init__(self, trials, robots, objects, layouts, grid, spatial=None, fields=()):
+        self.capacity = (trials, robots, objects, layouts, grid, spatial, tuple(fields))
         self.robots_outer = current_arch() == "cpu"
         T, N, L, G = trials, robots, layouts, grid  # noqa: N806
-        # spatial: None (grid obstacles, all-pairs neighbours) or a SpatialCapacity.
         self.spatial = spatial is not None
         sp = spatial or SpatialCapacity()
         # Every per-robot field, in slot order; spatial runs may permute slots (robots
@@ -137,58 +162,21 @@ class World:
         self.pick_step = ti.field(i32, (T, objects))  # step it was picked up, or -1
         self.drop_step = ti.field(i32, (T, objects))  # step it reached the nest, or -1
         self.n_left = ti.field(i32, T)  # objects not yet taken
-        self.marks = ti.field(f32, (T, scaam_cells, scaam_cells))
+        self.field_specs = ROBOT_FIELDS + tuple(fields)
+        dtypes = {"f32": f32, "i32": i32, "vec2": vec2}
+        for spec in self.field_specs:
+            if hasattr(self, spec.name):
+                raise ValueError(f"field {spec.name!r} is declared twice")
+            lead = (T, N) if spec.kind == "robot" else (T,)
+            f = ti.field(dtypes[spec.dtype], lead + spec.extra)
+            if spec.kind == "robot":
+                self.robot_fields.append(f)
+            setattr(self, spec.name, f)
 
-        def robot(dtype, *extra):
-            f = ti.field(dtype, (T, N, *extra))
-            self.robot_fields.append(f)
-            return f
-
-        self.pos = robot(vec2)  # m
-        self.pos_prev = robot(vec2)  # m, before the last move
-        self.dirv = robot(vec2)  # unit heading
-        self.speed = robot(f32)  # m/s
-        self.state = robot(i32)
-        self.carried = robot(i32)
-        self.target = robot(i32)
-        self.candidate = robot(i32)
-        self.avoid_timer = robot(i32)  # steps
-        self.stuck = robot(i32)  # avoidance turns in a row without moving
-        self.contact = robot(i32)
-        self.gap = robot(f32)  # m, nearest body gap (fused sensing scratch)
-        self.contact_prev = robot(i32)
-        self.rid = robot(i32)  # the robot's id (slot order may change)
-        self.reading = robot(f32, 3)  # m: left, front, right
-        self.collected = robot(i32)
-        self.pickups = robot(i32)
-        self.collisions = robot(i32)
-        self.encounters = robot(i32)
-        self.events = robot(i32)
-        # Per-generation counters, reset by the GA at its boundaries.
-        self.c_g = robot(i32)
-        self.e_g = robot(i32)
-        self.enc_g = robot(i32)
-        self.enc_fit_g = robot(i32)
-        self.mate = robot(i32)
-        self.mate_f = robot(f32)
-        # Levy
-        self.run_left = robot(f32)  # m
-        # OPI-GA behaviour
-        self.pmf = robot(f32, N_STRATEGIES)
-        self.succ = robot(i32, N_STRATEGIES)
-        self.found = robot(i32)
-        self.found_win = robot(i32)
-        self.energy = robot(f32)
-        self.e0 = robot(f32)
-        self.penalty = robot(f32)  # energy per s
-        self.threshold = robot(i32)
-        self.strategy = robot(i32)
-        self.turn_sign = robot(i32)
-        # LAS
-        self.las_p = robot(f32, las_cells)
-        self.las_target = robot(i32)
-        self.las_phase = robot(i32)
-        self.las_timer = robot(i32)
+    def reset_fields(self) -> None:
+        """Fill every declared field with its reset value."""
+        for spec in self.field_specs:
+            getattr(self, spec.name).fill(spec.reset)
 
     def nbytes(self) -> int:
         """Bytes held by this world's fields."""
@@ -221,11 +209,7 @@ class World:
         """Steps [s0, s1) of n_trials trials with n robots each, parallel over trials."""
         for t in range(n_trials):
             for step in range(s0, s1):
-                if ti.static(ctrl == CTRL_SCAAM):
-                    if step > 0 and step % self.ip[IP_SCAAM_EVERY] == 0:
-                        side = self.marks.shape[1]
-                        for cx, cy in ti.ndrange(side, side):
-                            _func_scaam_evaporate(self, t, cx, cy)
+                ctrl.trial_step(self, t, step)
                 _func_sense_trial(self, t, step, n, ctrl, ablate)
                 for i in range(n):
                     _func_act(self, t, i, step, ctrl, ablate)
@@ -233,10 +217,9 @@ class World:
                     _func_resolve(self, t, i, step, ctrl)
 
     @ti.kernel
-    def _evaporate(self, n_trials: ti.i32):
-        side = self.marks.shape[1]
-        for t, cx, cy in ti.ndrange(n_trials, side, side):
-            _func_scaam_evaporate(self, t, cx, cy)
+    def _trial_phase(self, step: ti.i32, n_trials: ti.i32, ctrl: ti.template()):
+        for t in range(n_trials):
+            ctrl.trial_step(self, t, step)
 
     @ti.kernel
     def _phases(
@@ -308,13 +291,13 @@ class World:
         return FILE_CPU if self.robots_outer else FILE_GPU
 
     def _cell_step(self, ctrl):
-        """A spatial step's phases. CPU: sense and act in one pass (not for SCAAM, whose
-        marks one robot writes while sensing and others read while acting), the
+        """A spatial step's phases. CPU: sense and act in one pass (not for a controller
+        whose sensing writes trial fields that others read while acting), the
         resolve folded into the next step's scatter; each task boundary costs a
         wake-up of the worker threads."""
         if not self.robots_outer:
             return FILE_GPU + (PHASE_SENSE_CELLS, PHASE_ACT, PHASE_RESOLVE)
-        if ctrl == CTRL_SCAAM:
+        if ctrl.writes_trial_fields:
             return FILE_CPU + (PHASE_SENSE_CELLS, PHASE_ACT)
         return FILE_CPU + (PHASE_SENSE_ACT,)
 
@@ -326,9 +309,10 @@ class World:
         else:
             self._phases((PHASE_SENSE_ALL,), step, n_trials, n, -1, ctrl, ablate)
 
-    def run_per_step(self, s0, s1, n_trials, n, ctrl, scaam_every=0, ablate=0):
+    def run_per_step(self, s0, s1, n_trials, n, ctrl, trial_every=0, ablate=0):
         """Steps [s0, s1), one launch per step, parallel over (trial, robot) within
-        each phase.
+        each phase. Every `trial_every` steps (0: never) the controller's per-trial
+        hook runs first, in a launch of its own.
 
         Spatial worlds find neighbours through the robot cell list, refiled at
         the start of every step; others loop over all pairs. On CPU a spatial
@@ -339,8 +323,8 @@ class World:
         phases = self._cell_step(ctrl) if cells else ALL_PAIRS_STEP
         carry = cells and self.robots_outer  # resolve carried into the next launch
         for step in range(s0, s1):
-            if ctrl == CTRL_SCAAM and step > 0 and step % scaam_every == 0:
-                self._evaporate(n_trials)
+            if trial_every and step > 0 and step % trial_every == 0:
+                self._trial_phase(step, n_trials, ctrl)
             pending = step - 1 if carry and step > s0 else -1
             self._phases(phases, step, n_trials, n, pending, ctrl, ablate)
         if carry and s1 > s0:

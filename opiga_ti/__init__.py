@@ -4,7 +4,16 @@ multi-robot foraging (Sylvester & Gini)."""
 __version__ = "0.1.0"
 
 from .config import SimConfig  # noqa: E402
+from .controllers import Controller, register_controller  # noqa: E402
 from .errors import ConfigError  # noqa: E402
 from .simulator import SimResult, simulate  # noqa: E402
 
-__all__ = ["ConfigError", "SimConfig", "SimResult", "__version__", "simulate"]
+__all__ = [
+    "ConfigError",
+    "Controller",
+    "SimConfig",
+    "SimResult",
+    "__version__",
+    "register_controller",
+    "simulate",
+]

@@ -27,9 +27,17 @@ import statistics
 import sys
 import time
 
-from . import __version__, kernels
-from .cli import add_arch_option, check_arch, check_output, fail, run_cli
-from .config import ALGORITHMS, SimConfig
+from . import __version__, controllers, kernels
+from .cli import (
+    add_arch_option,
+    add_plugin_option,
+    check_arch,
+    check_output,
+    fail,
+    load_plugins,
+    run_cli,
+)
+from .config import SimConfig
 from .experiments import scaled_layout
 from .kernels import codes
 from .layouts import LayoutSpec
@@ -140,9 +148,11 @@ def main(argv=None) -> int:
         "rows run in the first (default: paper,ideal)",
     )
     p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
+    add_plugin_option(p)
     p.error = fail
     args = p.parse_args(argv)
     check_arch(args.arch)
+    load_plugins(args.plugin)
     if args.json:
         check_output(args.json, make_parents=False)  # before the cases, not after them
     if args.quick:
@@ -166,7 +176,7 @@ def main(argv=None) -> int:
     )
     print(f"{'case':<24} {'regime':<9} {'controller':<8} {'Mrobot-steps/s':>14} {'python %':>9}")
     for regime in regimes:
-        for alg in ALGORITHMS:
+        for alg in controllers.names():
             config = regime_of(paper_regime(args.duration, args.trials), regime)
             rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
             rec.update(case="paper regime", regime=regime)

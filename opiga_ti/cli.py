@@ -1,5 +1,6 @@
 """Command-line plumbing shared by every command: one-line errors with exit code 2, the
-`--arch` option, output paths checked before any work, a closed pipe ended quietly."""
+`--arch`, `--plugin` and `--layout` options, output paths checked before any work, a closed pipe
+ended quietly."""
 
 from __future__ import annotations
 
@@ -30,6 +31,47 @@ def add_arch_option(parser) -> None:
         default=os.environ.get(ARCH_ENV, "cpu"),
         help=f"{', '.join(ARCHES)} (default: ${ARCH_ENV} or cpu)",
     )
+
+
+def add_plugin_option(parser) -> None:
+    """`--plugin` (repeatable): modules that register controllers (`load_plugins`)."""
+    parser.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="FILE.py|MODULE",
+        help="register the controllers of this file or module (repeatable)",
+    )
+
+
+def add_layout_option(parser) -> None:
+    """`--layout` (repeatable): layout files run as environments (`load_layouts`)."""
+    parser.add_argument(
+        "--layout",
+        action="append",
+        default=[],
+        metavar="FILE.json",
+        help="run on this layout file, an environment named after the file (repeatable)",
+    )
+
+
+def load_layouts(paths) -> list[str]:
+    """Register each layout file as an environment; returns their names."""
+    from .environments import environment_from_file
+
+    return [environment_from_file(path).name for path in paths]
+
+
+def load_plugins(specs) -> list[str]:
+    """Import each plugin (a .py path or a module name); returns them as recorded in a
+    run's manifest (paths made absolute)."""
+    from .controllers import load_plugin
+
+    recorded = []
+    for spec in specs:
+        load_plugin(spec)
+        recorded.append(str(Path(spec).resolve()) if spec.endswith(".py") else spec)
+    return recorded
 
 
 def check_arch(arch: str) -> str:

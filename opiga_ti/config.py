@@ -10,16 +10,16 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from . import environments
 from .errors import ConfigError
-from .layouts import ENVIRONMENTS, LayoutSpec
-from .values import Seed, Strict, merge
+from .layouts import LayoutSpec
+from .values import Sections, Seed, Strict, merge
 
 __all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 
-ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
+BUILT_IN_SECTIONS = ("crw", "levy", "opiga", "las", "scaam")
 SCHEDULES = ("auto", "fused", "per_step")
 HEADINGS = ("continuous", "compass4")
-DEFAULT_LEARNING_TIME_S = {"rn": 20.0, "pl": 30.0, "urban": 50.0}
 
 
 @dataclass(frozen=True)
@@ -138,6 +138,8 @@ class SimConfig(Strict):
     opiga: OpigaConfig = field(default_factory=OpigaConfig)
     las: LasConfig = field(default_factory=LasConfig)
     scaam: ScaamConfig = field(default_factory=ScaamConfig)
+    # Sections of controllers registered from outside the package ([name] in TOML).
+    plugins: Sections = field(default_factory=Sections)
 
     def __post_init__(self):
         super().__post_init__()
@@ -150,7 +152,27 @@ class SimConfig(Strict):
     @property
     def learning_time(self) -> float:
         """Generation duration (s) in use."""
-        return self.opiga.learning_time_s or DEFAULT_LEARNING_TIME_S[self.env]
+        return self.opiga.learning_time_s or environments.get(self.env).learning_time_s
+
+    def section(self, name: str):
+        """The settings of algorithm `name`: its section of this config, or the defaults
+        of its registered settings class (None if it has none)."""
+        if name in BUILT_IN_SECTIONS:
+            return getattr(self, name)
+        if name in self.plugins:
+            return self.plugins[name]
+        from .controllers import get
+
+        settings = get(name).settings
+        return settings() if settings is not None else None
+
+    @staticmethod
+    def extra_section(name: str):
+        """The settings class of a plugin controller's section `name`, or None."""
+        from .controllers import REGISTRY
+
+        cls = REGISTRY.get(name)
+        return cls.settings if cls is not None and name not in BUILT_IN_SECTIONS else None
 
     def replace(self, **changes) -> SimConfig:
         return dataclasses.replace(self, **changes)
@@ -179,12 +201,10 @@ def _probability(name, value):
 def validate(c: SimConfig) -> None:
     """Range checks across the whole config (types are `values.Strict`'s); raises
     ConfigError naming the field."""
-    if c.env not in ENVIRONMENTS:
-        raise ConfigError(f"unknown environment {c.env!r}; choose one of {', '.join(ENVIRONMENTS)}")
-    if c.algorithm not in ALGORITHMS:
-        raise ConfigError(
-            f"unknown algorithm {c.algorithm!r}; choose one of {', '.join(ALGORITHMS)}"
-        )
+    environments.get(c.env)  # an unknown environment is a ConfigError listing the known
+    from .controllers import get
+
+    get(c.algorithm)  # an unknown algorithm is a ConfigError listing the registered ones
     if c.schedule not in SCHEDULES:
         raise ConfigError(f"unknown schedule {c.schedule!r}; choose one of {', '.join(SCHEDULES)}")
     for name in ("n_robots", "n_trials"):
@@ -260,5 +280,10 @@ def validate(c: SimConfig) -> None:
 
 
 def to_dict(c) -> dict:
-    """A nested plain dict of a config (for manifests and TOML round trips)."""
-    return dataclasses.asdict(c)
+    """A nested plain dict of a config (for manifests and TOML round trips); plugin
+    sections appear as top-level sections, as in TOML."""
+    out = dataclasses.asdict(c)
+    plugins = out.pop("plugins", None)
+    if plugins is not None:
+        out.update({name: dataclasses.asdict(v) for name, v in c.plugins.items()})
+    return out

@@ -26,9 +26,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from .config import ALGORITHMS, DEFAULT_LEARNING_TIME_S, SimConfig
+from . import controllers, environments
+from .config import SimConfig
 from .errors import ConfigError
-from .layouts import ENVIRONMENTS
 from .values import Seed, Strict
 
 
@@ -51,8 +51,8 @@ class SweepConfig(Strict):
     encounter_population: int = 15
     encounter_trials: int = 50
     encounter_arena_side_m: float = 1.4
-    envs: tuple[str, ...] = ENVIRONMENTS
-    algorithms: tuple[str, ...] = ALGORITHMS
+    envs: tuple[str, ...] = environments.PAPER  # or any registered (--layout FILE.json)
+    algorithms: tuple[str, ...] = controllers.BUILT_IN  # plugins: list them here
     scaling_populations: tuple[int, ...] = (15, 150, 1500, 15000, 150000)
     scaling_trials: int = 2
     scaling_duration_s: float = 60.0
@@ -64,8 +64,8 @@ class SweepConfig(Strict):
 
     def __post_init__(self):
         super().__post_init__()
-        for name in ("envs", "algorithms"):
-            allowed = ENVIRONMENTS if name == "envs" else ALGORITHMS
+        for name in ("envs", "algorithms", "scaling_algorithms"):
+            allowed = environments.names() if name == "envs" else controllers.names()
             bad = [v for v in getattr(self, name) if v not in allowed]
             if bad:
                 raise ConfigError(f"sweep.{name}: unknown {bad[0]!r}; choose from {allowed}")
@@ -90,10 +90,9 @@ class SweepConfig(Strict):
             raise ConfigError("sweep.learning_times_s must be positive")
         if len(self.generalization_seeds) != 2:
             raise ConfigError("sweep.generalization_seeds must be two layout seeds")
-        if any(a not in ALGORITHMS for a in self.scaling_algorithms):
-            raise ConfigError(f"sweep.scaling_algorithms: choose from {ALGORITHMS}")
-        if any(e not in ENVIRONMENTS for e in self.scaling_envs):
-            raise ConfigError(f"sweep.scaling_envs: choose from {ENVIRONMENTS}")
+        if any(e not in environments.PAPER for e in self.scaling_envs):
+            # A layout file has one size: the scaling study grows generated arenas.
+            raise ConfigError(f"sweep.scaling_envs: choose from {environments.PAPER}")
         if self.sensitivity_steps < 2:
             raise ConfigError(f"sweep.sensitivity_steps must be >= 2, got {self.sensitivity_steps}")
         if self.scaling_duration_s <= 0:
@@ -202,7 +201,10 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
         raise ConfigError(f"unknown experiment {name!r}; see --list ({', '.join(EXPERIMENTS)})")
     side = base.layout.side_m
     seed = base.env_seed
-    lt = {env: base.opiga.learning_time_s or DEFAULT_LEARNING_TIME_S[env] for env in sweep.envs}
+    lt = {
+        env: base.opiga.learning_time_s or environments.get(env).learning_time_s
+        for env in sweep.envs
+    }
     cells = []
     # The comparison grid: every algorithm x population x environment.
     grid = [
@@ -256,7 +258,7 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                     "opiga",
                     "urban",
                     n,
-                    lt.get("urban", DEFAULT_LEARNING_TIME_S["urban"]),
+                    lt.get("urban", environments.get("urban").learning_time_s),
                     seed,
                     side,
                     sweep.behaviour_trials,
@@ -269,7 +271,7 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                 "opiga",
                 "rn",
                 sweep.encounter_population,
-                lt.get("rn", DEFAULT_LEARNING_TIME_S["rn"]),
+                lt.get("rn", environments.get("rn").learning_time_s),
                 seed,
                 sweep.encounter_arena_side_m,
                 sweep.encounter_trials,
@@ -286,7 +288,7 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
                             alg,
                             env,
                             n,
-                            lt[env] if env in lt else DEFAULT_LEARNING_TIME_S[env],
+                            lt[env] if env in lt else environments.get(env).learning_time_s,
                             seed,
                             side * k,
                             sweep.scaling_trials,

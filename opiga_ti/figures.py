@@ -27,13 +27,14 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from . import environments
 from .cli import fail, run_cli
+from .controllers import colour, title
+from .environments import title as env_title
 from .errors import ConfigError
-from .layouts import ENVIRONMENTS, Layout, draw_layout, save_layouts_png
+from .layout_plots import draw_layout, save_layouts_png
+from .layouts import Layout
 from .report import (
-    ALGO_TITLES,
-    ALGORITHMS,
-    ENV_TITLES,
     EXPERIMENTS,
     METRIC_TITLES,
     METRICS,
@@ -42,25 +43,41 @@ from .report import (
     learning_markdown,
     learning_time_table,
     metric_values,
+    ordered,
     render_report,
     sensitivity_effects,
 )
 
 DPI = 110
-COLOURS = dict(
-    zip(ALGORITHMS, ("#d62728", "#1f77b4", "#2ca02c", "#9467bd", "#ff7f0e"), strict=True)
-)
 GENES = ("speed", "reward", "penalty", "threshold")
 STRATEGIES = (("pmf_forward", "forward"), ("pmf_circular", "circular"), ("pmf_correlated", "CRW"))
 TRIAL_KEYS = ["phase", "env", "env_seed", "algorithm", "population", "learning_time_s", "trial"]
-FIG_NUM = {"rn": (3, 6), "pl": (4, 7), "urban": (5, 8)}
-PRODUCTS = {
-    "learning-time": ["fig_t2-4_learning_time.png", "tables/learning_time_*.csv"],
-    "comparison": [f"fig0{FIG_NUM[e][0]}_{e}.png" for e in ENVIRONMENTS],
-    "generalization": [f"fig0{FIG_NUM[e][1]}_generalization_{e}.png" for e in ENVIRONMENTS],
-    "behaviour": ["fig02_genes.png", "fig09_behaviour.png", "fig10_encounters_paths.png"],
-    "encounters": ["fig11_encounters_good.png", "fig12_collections_good.png", "fig13_good_bad.png"],
-}
+
+
+def env_figure(kind: str, env: str) -> tuple[str, str]:
+    """(file name, figure label) of the `kind` ("comparison" or "generalization") figure
+    of an environment: the paper's number for its three, else a name of its own."""
+    nums = environments.get(env).paper_figures if env in environments.names() else None
+    if nums is None:
+        return f"fig_{kind}_{env}.png", kind.capitalize()
+    n = nums[kind == "generalization"]
+    return (
+        f"fig0{n}_{env}.png" if kind == "comparison" else f"fig0{n}_{kind}_{env}.png"
+    ), f"Fig. {n}"
+
+
+def products(name: str, envs=environments.PAPER) -> list[str]:
+    """What experiment `name` draws (for the envs it ran in)."""
+    fixed = {
+        "learning-time": ["fig_t2-4_learning_time.png", "tables/learning_time_*.csv"],
+        "behaviour": ["fig02_genes.png", "fig09_behaviour.png", "fig10_encounters_paths.png"],
+        "encounters": [
+            "fig11_encounters_good.png",
+            "fig12_collections_good.png",
+            "fig13_good_bad.png",
+        ],
+    }
+    return fixed.get(name) or [env_figure(name, e)[0] for e in envs]
 
 
 class _Skip(Exception):
@@ -103,7 +120,26 @@ def load_run(run_dir) -> RunData:
             data.trials[name] = tables["trials"]
             if "generations" in tables:
                 data.generations[name] = tables["generations"]
+    _load_recorded_plugins(data.manifests.values())
     return data
+
+
+def _load_recorded_plugins(manifests) -> None:
+    """Register the plugins and layout files a sweep ran with, for titles and colours; a
+    plugin no longer found leaves its algorithms drawn under their names, in grey."""
+    from .controllers import load_plugin
+
+    manifests = list(manifests)
+    for spec in dict.fromkeys(s for m in manifests for s in m.get("plugins", [])):
+        try:
+            load_plugin(spec)
+        except ConfigError as exc:
+            print(f"note: {exc}; its algorithms are drawn under their names", file=sys.stderr)
+    for path in dict.fromkeys(f for m in manifests for f in m.get("layout_files", [])):
+        try:
+            environments.environment_from_file(path)
+        except ConfigError as exc:
+            print(f"note: {exc}", file=sys.stderr)
 
 
 def _read_experiment(folder: Path, wanted=("trials", "generations")):
@@ -218,7 +254,7 @@ def _median_trial(data: RunData, population: int):
     order = _pick_trials(t)
     row = order.iloc[(len(order) - 1) // 2]
     note = (
-        f"{ENV_TITLES[row['env']]} env seed {row['env_seed']}, population {population}, trial "
+        f"{env_title(row['env'])} env seed {row['env_seed']}, population {population}, trial "
         f"{row['trial']} (collected {row['collected']} of {row['objects']}, {_half_text(row)}): "
         "the median by collected (then time to half) of "
         f"{len(order)} trials"
@@ -282,7 +318,7 @@ def fig_learning(data: RunData):
     t = data.trials["learning-time"]
     fig = _figure(12, 6.5)
     axes = fig.subplots(2, 3, squeeze=False)
-    for k, env in enumerate(ENVIRONMENTS):
+    for k, env in enumerate(environments.PAPER):
         d = t[t["env"] == env]
         table = learning_time_table(t, env)
         for r, metric in enumerate(METRICS):
@@ -299,7 +335,7 @@ def fig_learning(data: RunData):
             ax.plot(best, mean[lt == best][0], "*", ms=14, c="gold", mec="k", label="best mean")
             if metric == "collected":
                 _objects_line(ax, d)
-            ax.set_title(f"{ENV_TITLES[env]}: {METRIC_TITLES[metric]}")
+            ax.set_title(f"{env_title(env)}: {METRIC_TITLES[metric]}")
             ax.set_xlabel("learning time (s)")
             ax.set_ylabel(METRIC_TITLES[metric])
             ax.grid(alpha=0.3)
@@ -320,11 +356,11 @@ def fig_comparison(data: RunData, env: str):
     if d.empty:
         raise _Skip(f"comparison has no {env} trials")
     pops = sorted(d["population"].unique())
-    algs = [a for a in ALGORITHMS if a in set(d["algorithm"])]
+    algs = ordered(d["algorithm"])
     fig = _figure(12, 4.6)
     axes = fig.subplots(1, 2)
     for ax, metric in zip(axes, METRICS, strict=True):
-        _bars(ax, d, "population", pops, "algorithm", algs, metric, COLOURS.get, ALGO_TITLES.get)
+        _bars(ax, d, "population", pops, "algorithm", algs, metric, colour, title)
         ax.set_xticklabels([f"{p} robots" for p in pops])
         ax.set_xlabel("population")
         ax.set_title(f"({'ab'[list(METRICS).index(metric)]}) {METRIC_TITLES[metric]}")
@@ -332,11 +368,11 @@ def fig_comparison(data: RunData, env: str):
     axes[0].legend(fontsize=7, ncol=3, loc="upper left")
     n = d.groupby(["algorithm", "population"]).size()
     fig.suptitle(
-        f"Fig. {FIG_NUM[env][0]}: {ENV_TITLES[env]} collection statistics "
+        f"{env_figure('comparison', env)[1]}: {env_title(env)} collection statistics "
         f"({_n_text(n)} trials per bar, {d['duration_s'].max():g} s trials)"
     )
     caption = (
-        f"{ENV_TITLES[env]}: (a) objects collected and (b) time until half of the objects were "
+        f"{env_title(env)}: (a) objects collected and (b) time until half of the objects were "
         "delivered, per algorithm and population; bars mean ± SD, dots single trials (a trial "
         "that never delivered half is counted at its duration)."
     )
@@ -349,7 +385,7 @@ def fig_generalization(data: RunData, env: str):
     d = t[t["env"] == env]
     if d.empty:
         raise _Skip(f"generalization has no {env} trials")
-    algs = [a for a in ALGORITHMS if a in set(d["algorithm"])]
+    algs = ordered(d["algorithm"])
     seeds = sorted(d["env_seed"].unique())
     shade = dict(zip(seeds, ("#7f9fbf", "#e0803c", "#6aa36a"), strict=False))
     fig = _figure(12, 4.6)
@@ -357,18 +393,19 @@ def fig_generalization(data: RunData, env: str):
     for ax, metric in zip(axes, METRICS, strict=True):
         _bars(ax, d, "algorithm", algs, "env_seed", seeds, metric, shade.get,
               lambda s: f"seed {s}")  # fmt: skip
-        ax.set_xticklabels([ALGO_TITLES[a] for a in algs])
+        ax.set_xticklabels([title(a) for a in algs])
         ax.set_xlabel("algorithm")
         ax.set_title(f"({'ab'[list(METRICS).index(metric)]}) {METRIC_TITLES[metric]}")
     _objects_line(axes[0], d, "env_seed", shade.get)
     axes[0].legend(fontsize=7, ncol=2, loc="lower right")
     pop = ", ".join(str(p) for p in sorted(d["population"].unique()))
     fig.suptitle(
-        f"Fig. {FIG_NUM[env][1]}: {ENV_TITLES[env]} generalization, population {pop}: "
+        f"{env_figure('generalization', env)[1]}: {env_title(env)} generalization, "
+        f"population {pop}: "
         f"seed {seeds[0]} vs {seeds[-1]}"
     )
     caption = (
-        f"{ENV_TITLES[env]} generalization: each algorithm on the seed-{seeds[0]} layout, then "
+        f"{env_title(env)} generalization: each algorithm on the seed-{seeds[0]} layout, then "
         f"carrying its state to seed {seeds[-1]}; bars mean ± SD, dots single trials."
     )
     counts = d.groupby("env_seed")["objects"].max()
@@ -446,7 +483,7 @@ def fig_paths(data: RunData):
         ax_b.plot(g["x"], g["y"], "-o", ms=2.5, lw=0.8, c=c, label=f"robot {r}")
     ax_b.legend(fontsize=6, loc="upper left", bbox_to_anchor=(1.01, 1))
     ax_b.set_title("(b) position at each generation end, per robot")
-    fig.suptitle(f"Fig. 10: navigational and social information ({ENV_TITLES[row['env']]})")
+    fig.suptitle(f"Fig. 10: navigational and social information ({env_title(row['env'])})")
     caption = f"Fig. 10: (a) encounters per generation, (b) robot paths; {note}. Objects are "
     return fig, caption + "drawn at their initial positions."
 
@@ -568,7 +605,7 @@ def fig_good_bad(data: RunData):
 
 def _fig_layouts(data: RunData, path: Path) -> str:
     layouts = []
-    for env in ENVIRONMENTS:
+    for env in environments.names():
         files = sorted(data.root.glob(f"*/layouts/{env}-*.json"))
         prefer = [f for f in files if f.stem == f"{env}-11"] or files
         if prefer:
@@ -576,27 +613,33 @@ def _fig_layouts(data: RunData, path: Path) -> str:
     if not layouts:
         raise _Skip("no layouts/*.json in any experiment")
     save_layouts_png(layouts, path)
-    seeds = ", ".join(f"{ENV_TITLES[lay.env]} seed {lay.env_seed}" for lay in layouts)
+    seeds = ", ".join(f"{env_title(lay.env)} seed {lay.env_seed}" for lay in layouts)
     return f"Fig. 1: the layouts used ({seeds})."
 
 
 FIGURES = [
     ("fig_t2-4_learning_time.png", "learning-time", fig_learning),
     ("fig02_genes.png", "behaviour", fig_genes),
-    *[
-        (PRODUCTS["comparison"][i], "comparison", fig_comparison, e)
-        for i, e in enumerate(ENVIRONMENTS)
-    ],
-    *[
-        (PRODUCTS["generalization"][i], "generalization", fig_generalization, e)
-        for i, e in enumerate(ENVIRONMENTS)
-    ],  # fmt: skip
+    ("comparison", "comparison", fig_comparison, "per env"),
+    ("generalization", "generalization", fig_generalization, "per env"),
     ("fig09_behaviour.png", "behaviour", fig_behaviour),
     ("fig10_encounters_paths.png", "behaviour", fig_paths),
     ("fig11_encounters_good.png", "encounters", fig_encounter_stats),
     ("fig12_collections_good.png", "encounters", fig_collections),
     ("fig13_good_bad.png", "encounters", fig_good_bad),
 ]
+
+
+def _figure_list(data: RunData):
+    """FIGURES with the per-environment ones expanded over the environments run."""
+    for name, exp, fn, *args in FIGURES:
+        if args == ["per env"]:
+            ran = list(data.trials[exp]["env"].unique()) if exp in data.trials else []
+            known = [e for e in environments.names() if e in ran]
+            for env in known + [e for e in ran if e not in known]:
+                yield env_figure(exp, env)[0], exp, fn, env
+        else:
+            yield (name, exp, fn, *args)
 
 
 def fig_scaling(trials: pd.DataFrame):
@@ -623,7 +666,7 @@ def fig_scaling(trials: pd.DataFrame):
                 m.index,
                 m.values,
                 marker="o",
-                label=f"{ALGO_TITLES.get(alg, alg)}, {ENV_TITLES.get(env, env)}",
+                label=f"{title(alg)}, {env_title(env)}",
             )
         ax.set_xscale("log")
         if col.startswith("throughput"):
@@ -695,7 +738,7 @@ def build_all(run_dir) -> dict:
     (out / "tables").mkdir(parents=True, exist_ok=True)
     written, captions, skipped = [], [], {}
     for name, reason in data.missing.items():
-        lost = ", ".join(PRODUCTS[name])
+        lost = ", ".join(products(name))
         skipped[name] = f"{reason}; skipped {lost}"
         print(f"skipped experiment {name} ({reason}): {lost}", file=sys.stderr)
     try:
@@ -707,7 +750,7 @@ def build_all(run_dir) -> dict:
         skipped["fig01_layouts.png"] = str(e)
     learning = {}
     if "learning-time" in data.trials:
-        for env in ENVIRONMENTS:
+        for env in environments.PAPER:
             table = learning_time_table(data.trials["learning-time"], env)
             if table.empty:
                 continue
@@ -716,7 +759,7 @@ def build_all(run_dir) -> dict:
             table.to_csv(csv, index=False)
             csv.with_suffix(".md").write_text(learning_markdown(table, env) + "\n")
             written += [csv, csv.with_suffix(".md")]
-    for name, exp, fn, *args in FIGURES:
+    for name, exp, fn, *args in _figure_list(data):
         if exp not in data.trials:
             continue
         try:

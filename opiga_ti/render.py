@@ -22,10 +22,20 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 from tqdm import tqdm
 
-from .cli import add_arch_option, check_arch, check_output, fail, run_cli
-from .config import ALGORITHMS, SimConfig, steps
+from .cli import (
+    add_arch_option,
+    add_layout_option,
+    add_plugin_option,
+    check_arch,
+    check_output,
+    fail,
+    load_layouts,
+    load_plugins,
+    run_cli,
+)
+from .config import SimConfig, steps
 from .errors import ConfigError
-from .layouts import ENVIRONMENTS, Layout
+from .layouts import Layout
 from .regimes import REGIMES, check_regime, in_regime
 from .simulator import simulate
 
@@ -174,8 +184,8 @@ def main(argv=None) -> int:
         prog="python -m opiga_ti.render", description=__doc__.split("\n")[0]
     )
     p.error = fail  # one-line errors through run_cli, not argparse's usage dump
-    p.add_argument("--env", default="urban", help=f"one of {', '.join(ENVIRONMENTS)}")
-    p.add_argument("--algorithm", default="opiga", help=f"one of {', '.join(ALGORITHMS)}")
+    p.add_argument("--env", default="urban", help="rn, pl, urban, or one from --layout")
+    p.add_argument("--algorithm", default="opiga", help="a registered algorithm (see --plugin)")
     p.add_argument("--robots", type=int, default=10)
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--env-seed", type=int, default=11)
@@ -187,8 +197,15 @@ def main(argv=None) -> int:
     p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)} (default: paper)")
     p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
     add_arch_option(p)
+    add_plugin_option(p)
+    add_layout_option(p)
     a = p.parse_args(argv)
     check_arch(a.arch)
+    load_plugins(a.plugin)
+    if a.layout:
+        if len(a.layout) > 1:
+            fail("render takes one --layout")
+        a.env = load_layouts(a.layout)[0]
     check_regime(a.regime)
     if a.every is not None and a.every <= 0:
         fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"

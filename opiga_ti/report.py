@@ -22,11 +22,12 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
+from . import environments
+from .controllers import names, title
+from .environments import title as env_title
+
 EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
-ENVS = ("rn", "pl", "urban")
-ENV_TITLES = {"rn": "RN", "pl": "PL", "urban": "Urban"}
-ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
-ALGO_TITLES = {"opiga": "OPI-GA", "crw": "CRW", "levy": "Levy", "las": "LAS", "scaam": "SCAAM"}
+
 METRICS = {"collected": 1, "time_to_half_s": -1}  # +1: higher is better, -1: lower is better
 METRIC_TITLES = {"collected": "objects collected", "time_to_half_s": "time to half (s)"}
 AGREES, DISAGREES, NOT_TESTED = "agrees", "disagrees", "not tested (missing data)"
@@ -201,24 +202,24 @@ def _top(score: pd.Series, target) -> tuple[bool, list]:
 
 
 def _alg_means(means: pd.Series) -> str:
-    return ", ".join(f"{ALGO_TITLES.get(k, k)} {_fmt(v)}" for k, v in means.items())
+    return ", ".join(f"{title(k)} {_fmt(v)}" for k, v in means.items())
 
 
 def _extreme(d, target, metric, want_best: bool) -> tuple[str, str]:
     """Is ``target`` uniquely the best (or worst) algorithm of ``d`` by mean ``metric``?"""
     means = _means(d, "algorithm", metric)
     if target not in means or len(means) < 2:
-        raise MissingData(f"need {ALGO_TITLES[target]} and another algorithm")
+        raise MissingData(f"need {title(target)} and another algorithm")
     score = means * METRICS[metric] * (1 if want_best else -1)  # higher score = "more extreme"
     rival = score.drop(target).idxmax()
     ok, tied = _top(score, target)
-    tied = [ALGO_TITLES.get(k, k) for k in tied]
+    tied = [title(k) for k in tied]
     p, note = ttest_p(
         metric_values(d[d.algorithm == target], metric),
         metric_values(d[d.algorithm == rival], metric),
     )
     word = "best" if want_best else "worst"
-    ev = f"means: {_alg_means(means)}; {ALGO_TITLES[target]} vs {ALGO_TITLES.get(rival, rival)}"
+    ev = f"means: {_alg_means(means)}; {title(target)} vs {title(rival)}"
     ev += f" (the {word} other) p={_fmt_p(p)}" + (f" [{note}]" if note else "")
     if tied:
         ev += f"; tied with {', '.join(tied)}"
@@ -261,7 +262,7 @@ def _claim_levy_best_rn(tables, metric):
     per_pop = []
     for pop, g in d.groupby("population"):
         m = _means(g, "algorithm", metric) * sign
-        per_pop.append(f"pop {pop}: {ALGO_TITLES.get(m.idxmax(), m.idxmax())}")
+        per_pop.append(f"pop {pop}: {title(m.idxmax())}")
     return verdict, f"pooled over populations, {ev}; best per population: {', '.join(per_pop)}"
 
 
@@ -308,7 +309,7 @@ def _seed_change(tables, metric):
 
 def _seed_text(change) -> str:
     return "; ".join(
-        f"{ALGO_TITLES.get(k, k)} {_fmt(m11)} -> {_fmt(m15)} (p={_fmt_p(p)})"
+        f"{title(k)} {_fmt(m11)} -> {_fmt(m15)} (p={_fmt_p(p)})"
         for k, (m15, m11, _, (p, _n)) in change.items()
     )
 
@@ -319,16 +320,16 @@ def _claim_las_improves_most(tables, metric):
         raise MissingData("need LAS and another algorithm at seeds 11 and 15")
     gain = pd.Series({k: v[2] for k, v in change.items()})
     ok, tied = _top(gain, "las")
-    top = ALGO_TITLES.get(gain.idxmax(), gain.idxmax())
+    top = title(gain.idxmax())
     ev = f"RN seed 11 -> 15: {_seed_text(change)}; most: {top}"
     if tied:
-        ev += f"; LAS tied with {', '.join(ALGO_TITLES.get(k, k) for k in tied)}"
+        ev += f"; LAS tied with {', '.join(title(k) for k in tied)}"
     return (AGREES if ok else DISAGREES), ev
 
 
 def _claim_all_improve(tables, metric):
     change = _seed_change(tables, metric)
-    worse = [ALGO_TITLES.get(k, k) for k, v in change.items() if v[2] <= 0 or _close(v[0], v[1])]
+    worse = [title(k) for k, v in change.items() if v[2] <= 0 or _close(v[0], v[1])]
     ev = f"RN seed 11 -> 15: {_seed_text(change)}"
     if worse:
         ev += f"; not improved: {', '.join(worse)}"
@@ -478,20 +479,25 @@ def sensitivity_effects(trials: pd.DataFrame, metric: str = "collected") -> pd.D
     return pd.concat(parts, ignore_index=True)
 
 
+def ordered(algorithms) -> list[str]:
+    """The distinct algorithms among `algorithms`, in registry order (unknown ones last)."""
+    present = list(dict.fromkeys(algorithms))
+    known = [a for a in names() if a in present]
+    return known + [a for a in present if a not in known]
+
+
 def comparison_markdown(comparison: pd.DataFrame, metric: str = "collected") -> str:
     """Environments x populations (rows) by algorithm (columns): mean [95 % t-interval]."""
     rows = []
     for (env, n), g in comparison.groupby(["env", "population"]):
-        row = {"environment": ENV_TITLES.get(env, env), "robots": n}
-        for alg in ALGORITHMS:
+        row = {"environment": env_title(env), "robots": n}
+        for alg in ordered(g.algorithm):
             v = metric_values(g[g.algorithm == alg], metric)
             if v.size >= 2:
                 half = float(stats.t.ppf(0.975, v.size - 1)) * v.std(ddof=1) / math.sqrt(v.size)
-                row[ALGO_TITLES[alg]] = (
-                    f"{v.mean():.2f} [{v.mean() - half:.2f}, {v.mean() + half:.2f}]"
-                )
+                row[title(alg)] = f"{v.mean():.2f} [{v.mean() - half:.2f}, {v.mean() + half:.2f}]"
         rows.append(row)
-    order = {e: k for k, e in enumerate(ENV_TITLES.values())}
+    order = {env_title(e): k for k, e in enumerate(environments.names())}
     table = pd.DataFrame(rows).sort_values(
         ["environment", "robots"], key=lambda c: c.map(order) if c.name == "environment" else c
     )
@@ -690,7 +696,8 @@ def render_report(
             "transcribed from its Tables 2-4.\n"
         )
         for env, table in learning.items():
-            out.append(f"### {ENV_TITLES[env]} (paper Table {2 + ENVS.index(env)})\n")
+            number = environments.get(env).paper_table
+            out.append(f"### {env_title(env)} (paper Table {number})\n")
             out.append(learning_markdown(table, env) + "\n")
     if "comparison" in tables:
         out.append("## Comparison: each algorithm's mean with its 95 % interval\n")

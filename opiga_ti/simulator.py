@@ -11,12 +11,12 @@ from dataclasses import dataclass, field
 import numpy as np
 import pandas as pd
 
-from . import kernels
+from . import controllers, kernels
 from .config import SimConfig, steps
-from .controllers import REGISTRY
+from .environments import generate_layout
 from .errors import ConfigError
 from .geometry import HOME_DIRECT, HOME_STEPS
-from .layouts import Layout, generate_layout
+from .layouts import Layout
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
 from .values import convert, seed_array
@@ -152,7 +152,9 @@ class SimResult:
     timing: dict = field(default_factory=dict)
 
 
-def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None:
+def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, controller) -> None:
+    """The world's parameter tables (kernels.codes FP_*, IP_*): the robot's, the arena's,
+    the CRW's (shared by the controllers that walk), then the controller's own."""
     r = config.robot
     dt = config.dt_s
     fp = np.zeros(codes.N_FP, dtype=np.float32)
@@ -176,31 +178,12 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
     fp[codes.FP_CELL] = config.grid_cell_m
     fp[codes.FP_INV_CELL] = 1.0 / config.grid_cell_m
     fp[codes.FP_CRW_AHEAD] = config.crw.p_ahead
-    fp[codes.FP_LEVY_MU] = config.levy.mu
-    fp[codes.FP_LEVY_MIN] = config.levy.min_run_m
-    fp[codes.FP_LEVY_MAX] = config.levy.max_run_m or layout.side_m
-    fp[codes.FP_BOOST] = config.opiga.boost
-    fp[codes.FP_PMF_STEP] = config.opiga.pmf_step
-    fp[codes.FP_LAS_A] = config.las.reward_a
-    fp[codes.FP_LAS_B] = config.las.penalty_b
-    fp[codes.FP_LAS_CELL] = layout.side_m / config.las.cells_per_side
-    fp[codes.FP_SCAAM_CELL] = layout.side_m / config.scaam.cells_per_side
-    fp[codes.FP_SCAAM_DECAY] = 0.5 ** (config.scaam.mark_interval_s / config.scaam.half_life_s)
-    fp[codes.FP_ALPHA_COLLECT] = config.opiga.alpha_collect
-    fp[codes.FP_ALPHA_COLLISION] = config.opiga.alpha_collision
     fp[codes.FP_SIDE] = layout.side_m
     ip = np.zeros(codes.N_IP, dtype=np.int32)
-    ip[codes.IP_WINDOW] = steps(config.opiga.strategy_duration_s, dt)
     ip[codes.IP_CRW_EVERY] = steps(config.crw.interval_s, dt)
     ip[codes.IP_AVOID_HOLD] = int(round(r.avoid_hold_s / dt))
+    # LED encounters: robots count them whatever the controller; OPI-GA can turn them off.
     ip[codes.IP_ENCOUNTERS_ON] = int(config.opiga.encounters)
-    ip[codes.IP_LAS_CELLS] = config.las.cells_per_side
-    ip[codes.IP_LAS_DWELL] = steps(config.las.dwell_s, dt)
-    ip[codes.IP_LAS_TIMEOUT] = steps(config.las.travel_timeout_s, dt)
-    ip[codes.IP_SCAAM_CELLS] = config.scaam.cells_per_side
-    ip[codes.IP_SCAAM_EVERY] = steps(config.scaam.mark_interval_s, dt)
-    ip[codes.IP_SCAAM_ON_ENTRY] = int(config.scaam.on_cell_entry)
-    ip[codes.IP_SCAAM_PREFER_AHEAD] = int(config.scaam.prefer_ahead)
     ip[codes.IP_COMPASS] = int(r.headings == "compass4")
     ip[codes.IP_GRID_N] = scene.grid_n
     ip[codes.IP_NAV_N] = scene.nav_n
@@ -214,6 +197,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene) -> None
         fp[codes.FP_OBJ_BIN_INV] = 1.0 / scene.objects.bin_m
         ip[codes.IP_ROBOT_BINS] = scene.robot_bins
         fp[codes.FP_ROBOT_BIN_INV] = 1.0 / scene.robot_cell_m
+    controller.write_params(fp, ip, layout)
     world.fp.from_numpy(fp)
     world.ip.from_numpy(ip)
 
@@ -293,7 +277,7 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     world.drop_step.fill(-1)
     world.pick_step.fill(-1)
     world.reset_claims(cap_t, cap_o)
-    world.marks.fill(0.0)
+    world.reset_fields()
 
     pos = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
     for t in range(T):
@@ -309,42 +293,9 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     dirv[T:, :, 0] = 1.0
     dirv[:, N:, 0] = 1.0
     world.dirv.from_numpy(dirv)
-    for name in (
-        "state",
-        "avoid_timer",
-        "stuck",
-        "contact",
-        "contact_prev",
-        "collected",
-        "pickups",
-        "collisions",
-        "encounters",
-        "events",
-        "c_g",
-        "e_g",
-        "enc_g",
-        "enc_fit_g",
-        "found",
-        "found_win",
-        "strategy",
-        "las_phase",
-        "las_timer",
-        "las_target",
-        "succ",
-        "threshold",
-    ):
-        getattr(world, name).fill(0)
-    for name in ("carried", "target", "candidate", "mate"):
-        getattr(world, name).fill(-1)
-    for name in ("run_left", "energy", "e0", "penalty", "speed", "reading", "gap"):
-        getattr(world, name).fill(0.0)
-    world.turn_sign.fill(1)
     rid = np.zeros(world.rid.shape, dtype=np.int32)
     rid[:] = np.arange(cap_n)[None, :]
     world.rid.from_numpy(rid)
-    world.mate_f.fill(-1.0)
-    world.pmf.fill(1.0 / codes.N_STRATEGIES)
-    world.las_p.fill(0.0)
 
 
 def prepare(
@@ -379,7 +330,7 @@ def prepare(
         seeds = trial_seeds(config.seed, (), config.n_trials)
     seeds = seed_array(seeds, config.n_trials)
     kernels.init(arch, threads)
-    controller = REGISTRY[config.algorithm](config)
+    controller = controllers.get(config.algorithm)(config)
     if layouts is None:
         layouts = make_layouts(config, seeds)
     if layout_index is None:
@@ -407,9 +358,8 @@ def prepare(
         _pow2(max(len(lay.objects) for lay in layouts), 8),
         _pow2(len(layouts)),
         scene.grid_capacity,
-        controller.las_cells,
-        controller.scaam_cells,
         scene.spatial_capacity(),
+        controller.fields(),
     )
     world = get_world(capacity)
     batch = Batch(world, config, seeds)
@@ -417,7 +367,7 @@ def prepare(
     batch.learning_time_s = learning_time_s
     batch.robot_cell_m = scene.robot_cell_m
     _reset_world(world, batch, layouts, scene, config)
-    _fill_params(world, config, layouts[0], scene)
+    _fill_params(world, config, layouts[0], scene, controller)
     batch.layouts = layouts
     controller.start(batch, initial_state)
     return batch, controller
@@ -469,8 +419,8 @@ def simulate(
     world, layouts = batch.world, batch.layouts
     n_steps = config.n_steps
     schedule = resolve_schedule(config, arch)
-    code = controller.code
-    scaam_every = steps(config.scaam.mark_interval_s, config.dt_s)
+    ctrl = controller.kernel
+    trial_every = controller.trial_every()
     controller_sync = set(controller.sync_steps(n_steps))
     sync = set(controller_sync)
     k = config.trace_every
@@ -499,9 +449,9 @@ def simulate(
     for s1 in sync:
         t0 = time.perf_counter()
         if schedule == "fused":
-            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, code, ablate)
+            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, ctrl, ablate)
         else:
-            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, code, scaam_every, ablate)
+            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, ctrl, trial_every, ablate)
         kernels.backend.ti.sync()
         kernel_s += time.perf_counter() - t0
         if progress is not None:

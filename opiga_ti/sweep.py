@@ -26,9 +26,20 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from . import __version__, kernels
-from .cli import add_arch_option, check_arch, check_output, fail, run_cli
+from . import __version__, controllers, kernels
+from .cli import (
+    add_arch_option,
+    add_layout_option,
+    add_plugin_option,
+    check_arch,
+    check_output,
+    fail,
+    load_layouts,
+    load_plugins,
+    run_cli,
+)
 from .config import SimConfig, merge, to_dict
+from .environments import generate_layout
 from .errors import ConfigError
 from .experiments import (
     EXPERIMENTS,
@@ -41,7 +52,6 @@ from .experiments import (
     preset,
     scaled_layout,
 )
-from .layouts import generate_layout
 from .regimes import REGIMES, check_regime, in_regime, load_profile
 from .rng import string_key, trial_seeds
 from .simulator import simulate
@@ -164,9 +174,8 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
             robot=robot,
         )
         objects = max(128, 2 * layout.n_objects, 10 * layout.n_clusters)
-        per_trial = ROBOT_BYTES * n + OBJECT_BYTES * objects + 4 * config.scaam.cells_per_side**2
-        if alg == "las":
-            per_trial += 4 * n * config.las.cells_per_side**2
+        per_trial = ROBOT_BYTES * n + OBJECT_BYTES * objects
+        per_trial += controllers.get(alg)(config).memory_bytes(n)
         max_trials = max(1, int(budget_mb * 2**20 // per_trial))
         pieces, current, used = [], [], 0
         for cell in members:
@@ -498,6 +507,8 @@ def parse_args(argv):
     p.add_argument("--out", help="output folder (default runs/<preset>)")
     p.add_argument("--config", metavar="FILE.toml", help="override any config field")
     add_arch_option(p)
+    add_plugin_option(p)
+    add_layout_option(p)
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
     p.add_argument("--force", action="store_true", help="replace results of another config")
     p.add_argument(
@@ -519,7 +530,11 @@ def parse_args(argv):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
+    plugins = load_plugins(args.plugin)  # before any config: they add sections and names
+    layout_envs = load_layouts(args.layout)
     base, sweep = preset(args.preset)
+    if layout_envs:  # the grids run over the layout files; [sweep] envs may still say otherwise
+        sweep = dataclasses.replace(sweep, envs=tuple(layout_envs))
     regime = check_regime(args.regime or PRESET_REGIME[args.preset])
     profile = load_profile(args.profile) if regime == "paper" else None
     base = in_regime(base, regime, args.profile)
@@ -576,6 +591,8 @@ def main(argv=None) -> int:
     ) as bar:
         for name in names:
             labels = {"preset": args.preset, "regime": regime, "profile": profile}
+            labels["plugins"] = plugins
+            labels["layout_files"] = [str(Path(f).resolve()) for f in args.layout]
             run_experiment(
                 name, base, sweep, out, args.arch, args.trace_every, args.force, bar, labels
             )

@@ -12,6 +12,7 @@ from `Strict`, whose `__post_init__` converts each field to its annotated type:
 | `str`         | str                                        | anything else                    |
 | `tuple[T, ...]` | a non-empty list, tuple or 1-D array of T | an empty one, a scalar           |
 | a section     | an instance, or a dict of its keys         | unknown keys, anything else      |
+| `Sections`    | plugin sections by name (see `merge`)      | a name no plugin registered      |
 
 Values are stored as plain Python types, so `n_robots=np.int64(10)` and `n_robots=10` give
 equal configs. A refusal is a `ConfigError` naming the field (`levy.mu must be a finite
@@ -39,6 +40,38 @@ SEED_LIMIT = 2**32
 Seed = typing.NewType("Seed", int)  # annotation of a seed field: an integer in 0 .. 2**32 - 1
 
 
+class Sections:
+    """Settings sections of controllers registered from outside the package: an immutable
+    mapping of section name -> settings dataclass instance (hashable, like the config)."""
+
+    def __init__(self, items=()):
+        self._items = tuple(sorted(dict(items).items()))
+
+    def __contains__(self, name) -> bool:
+        return any(k == name for k, _ in self._items)
+
+    def __getitem__(self, name):
+        for k, v in self._items:
+            if k == name:
+                return v
+        raise KeyError(name)
+
+    def items(self):
+        return self._items
+
+    def __eq__(self, other) -> bool:
+        return isinstance(other, Sections) and self._items == other._items
+
+    def __hash__(self) -> int:
+        return hash(self._items)
+
+    def __repr__(self) -> str:
+        return f"Sections({dict(self._items)!r})"
+
+    def __deepcopy__(self, memo):
+        return self
+
+
 def convert(name: str, kind, value):
     """`value` as the type `kind` (a field annotation), or ConfigError naming `name`."""
     origin = typing.get_origin(kind)
@@ -55,6 +88,10 @@ def convert(name: str, kind, value):
         if isinstance(value, dict):
             return merge(kind(), value, prefix=f"{name}.")
         raise ConfigError(f"{name} must be a table of its settings, got {value!r}")
+    if kind is Sections:
+        if not isinstance(value, Sections):
+            raise ConfigError(f"{name} cannot be set: give each plugin's settings as its [section]")
+        return value
     if kind is Seed:
         return seed_value(name, value)
     if kind is bool:
@@ -133,9 +170,15 @@ def merge(base, overrides: dict, prefix: str = ""):
     if not isinstance(overrides, dict):
         raise ConfigError(f"{prefix.rstrip('.') or 'config'} must be a table")
     names = {f.name for f in dataclasses.fields(base)}
-    changes = {}
+    changes, plugins = {}, {}
     for key, value in overrides.items():
         full = f"{prefix}{key}"
+        extra = getattr(base, "extra_section", None)
+        if key not in names and extra is not None and extra(key) is not None:
+            # A plugin controller's section: kept in `plugins`, checked by its class.
+            current = base.plugins[key] if key in base.plugins else extra(key)()
+            plugins[key] = merge(current, value, prefix=f"{full}.")
+            continue
         if key not in names:
             raise ConfigError(f"unknown config key {full!r}")
         current = getattr(base, key)
@@ -143,6 +186,8 @@ def merge(base, overrides: dict, prefix: str = ""):
             changes[key] = merge(current, value, prefix=f"{full}.")
         else:
             changes[key] = value
+    if plugins:
+        changes["plugins"] = Sections({**dict(base.plugins.items()), **plugins})
     return dataclasses.replace(base, **changes)
 
 

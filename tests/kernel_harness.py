@@ -1,32 +1,33 @@
 """Test kernels that call the in-kernel controller functions on a prepared world."""
 
-from opiga_ti.kernels import physics, steering
+from opiga_ti.kernels import ctrl_las, ctrl_levy, ctrl_opiga, ctrl_scaam, physics, steering
 from opiga_ti.kernels.backend import ti
-from opiga_ti.kernels.codes import CTRL_OPIGA
 
 
 @ti.kernel
 def opiga_find(w: ti.template(), n: ti.i32, step: ti.i32):
     for i in range(n):
-        steering._func_opiga_find(w, 0, i, step)
+        ctrl_opiga._func_opiga_pickup(w, 0, i, step, w.pos[0, i])
 
 
 @ti.kernel
 def opiga_search(w: ti.template(), n: ti.i32, step: ti.i32):
     for i in range(n):
-        steering._func_opiga_search(w, 0, i, step)
+        ctrl_opiga._func_opiga_search(w, 0, i, step)
 
 
 @ti.kernel
 def opiga_clock(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
     for t, i in ti.ndrange(n_trials, n):
-        steering._func_opiga_clock(w, t, i, step)
+        ctrl_opiga._func_opiga_clock(w, t, i, step)
 
 
 @ti.kernel
 def encounter(w: ti.template(), i: ti.i32, j: ti.i32):
     """Robot i of trial 0 sees robot j (by slot)."""
-    physics._func_encounter(w, 0, i, physics._func_fitness(w, 0, j), w.rid[0, j], CTRL_OPIGA)
+    physics._func_encounter(
+        w, 0, i, ctrl_opiga._func_fitness(w, 0, j), w.rid[0, j], ctrl_opiga.OPIGA
+    )
 
 
 @ti.kernel
@@ -39,21 +40,21 @@ def crw_turns(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
 def levy_draws(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
     for t, i in ti.ndrange(n_trials, n):
         w.run_left[t, i] = 0.0
-        steering._func_levy_search(w, t, i, step)
+        ctrl_levy._func_levy_search(w, t, i, step)
 
 
 @ti.kernel
 def las_update(w: ti.template(), cell: ti.i32, reward: ti.i32):
     if reward == 1:
-        steering._func_las_reward(w, 0, 0, cell)
+        ctrl_las._func_las_reward(w, 0, 0, cell)
     else:
-        steering._func_las_penalise(w, 0, 0, cell)
+        ctrl_las._func_las_penalise(w, 0, 0, cell)
 
 
 @ti.kernel
 def las_choose(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
     for t, i in ti.ndrange(n_trials, n):
-        steering._func_las_choose(w, t, i, step)
+        ctrl_las._func_las_choose(w, t, i, step)
 
 
 @ti.kernel
@@ -61,7 +62,7 @@ def scaam_mark_and_evaporate(w: ti.template(), n: ti.i32, mark: ti.i32, evaporat
     if evaporate == 1:
         side = w.marks.shape[1]
         for cx, cy in ti.ndrange(side, side):
-            steering._func_scaam_evaporate(w, 0, cx, cy)
+            ctrl_scaam._func_scaam_evaporate(w, 0, cx, cy)
     if mark == 1:
         for i in range(n):
-            steering._func_scaam_mark(w, 0, i, 0)
+            ctrl_scaam._func_scaam_mark(w, 0, i, 0)

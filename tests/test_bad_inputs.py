@@ -10,9 +10,19 @@ import pytest
 
 from opiga_ti import ConfigError, SimConfig, simulate
 from opiga_ti.cli import run_cli
+from opiga_ti.controllers import BUILT_IN, REGISTRY
 from opiga_ti.layouts import Layout
 
 TABLE = Path(__file__).resolve().parents[1] / "docs" / "bad-inputs.md"
+
+
+@pytest.fixture(autouse=True)
+def only_the_packages_controllers(monkeypatch):
+    """The messages are those of a plain install: no plugin registered."""
+    for name in set(REGISTRY) - set(BUILT_IN):
+        monkeypatch.delitem(REGISTRY, name)
+
+
 ROW = re.compile(r"^\| *(\d+) *\| *(.+?) *\| *`(.+?)` *\| *`(.+?)` *\|$")
 
 

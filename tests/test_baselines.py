@@ -5,8 +5,7 @@ import pytest
 from scipy.optimize import minimize_scalar
 
 from opiga_ti import SimConfig, simulate
-from opiga_ti.config import ALGORITHMS
-from opiga_ti.controllers import REGISTRY
+from opiga_ti.controllers import BUILT_IN, REGISTRY
 from opiga_ti.controllers.cells import las_penalty, las_reward
 from opiga_ti.layouts import LayoutSpec
 from opiga_ti.simulator import prepare
@@ -15,10 +14,11 @@ from . import kernel_harness as kh
 from .helpers import assert_inside_and_out_of_buildings, assert_objects_conserved
 
 
-def test_the_registry_holds_every_algorithm():
-    assert sorted(REGISTRY) == sorted(ALGORITHMS)
-    codes = [cls.code for cls in REGISTRY.values()]
-    assert len(set(codes)) == len(codes)
+def test_the_registry_holds_the_papers_five_with_their_own_kernels():
+    assert BUILT_IN == ("opiga", "crw", "levy", "las", "scaam")
+    kernels = [REGISTRY[name].kernel for name in BUILT_IN]
+    assert len({id(k) for k in kernels}) == len(kernels)
+    assert [k.name for k in kernels] == list(BUILT_IN)
 
 
 @pytest.fixture(scope="module", params=sorted(REGISTRY))

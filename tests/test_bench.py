@@ -7,6 +7,7 @@ import pytest
 
 from opiga_ti.bench import main, scaling_repeats
 from opiga_ti.cli import run_cli
+from opiga_ti.controllers import names
 
 
 def test_bench_quick_writes_every_case(tmp_path, capsys):
@@ -16,9 +17,10 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     assert rc == 0
     records = json.loads(out.read_text())
     cases = [r["case"] for r in records]
-    assert cases.count("paper regime") == 10  # 5 controllers in each of the two regimes
+    n = len(names())  # every registered controller in each of the two regimes
+    assert cases.count("paper regime") == 2 * n
     paper_rows = [r for r in records if r["case"] == "paper regime"]
-    assert [r["regime"] for r in paper_rows] == ["paper"] * 5 + ["ideal"] * 5
+    assert [r["regime"] for r in paper_rows] == ["paper"] * n + ["ideal"] * n
     assert {r["regime"] for r in records} == {"paper", "ideal"}
     assert sum(c.startswith("without ") for c in cases) == 3
     scaling = [r for r in records if r["case"] == "scaling"]

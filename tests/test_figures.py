@@ -10,8 +10,8 @@ import pytest
 from scipy import stats
 
 from opiga_ti.cli import run_cli
+from opiga_ti.environments import generate_layout
 from opiga_ti.figures import build_all, main
-from opiga_ti.layouts import generate_layout
 from opiga_ti.report import AGREES, DISAGREES, NOT_TESTED, agreement, learning_time_table
 
 EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")

@@ -22,7 +22,7 @@ duration_s = 8.0
 [layout]
 n_objects = 8
 [sweep]
-memory_budget_mb = 0.01
+memory_budget_mb = 0.005
 algorithms = ["opiga", "crw"]
 envs = ["rn", "urban"]
 learning_times_s = [3.0, 5.0]

@@ -12,8 +12,9 @@ import pytest
 
 from opiga_ti import SimConfig, simulate
 from opiga_ti.cli import run_cli
+from opiga_ti.environments import generate_layout
 from opiga_ti.geometry import HOME_DIRECT, HOME_STEPS, cell_centres, home_direction_codes
-from opiga_ti.layouts import LayoutSpec, generate_layout
+from opiga_ti.layouts import LayoutSpec
 from opiga_ti.scene import layout_grids
 from opiga_ti.simulator import prepare
 from opiga_ti.sweep import main as sweep_main
@@ -36,8 +37,9 @@ def _sense(config, pos, angle):
     batch.set("pos_prev", pos)
     batch.set("dirv", np.stack([np.cos(angle), np.sin(angle)], axis=-1))
     w = batch.world
-    w.sense(0, batch.n_trials, batch.n_robots, ctrl.code)
-    return {k: batch.get(k) for k in ("reading", "contact", "encounters", "enc_fit_g", "mate")}
+    w.sense(0, batch.n_trials, batch.n_robots, ctrl.kernel)
+    names = ("reading", "contact", "encounters", "enc_fit_g", "mate")  # the last two: OPI-GA's
+    return {k: batch.get(k) for k in names if hasattr(w, k)}
 
 
 def _sense_brute_and_cells(pos, angle, side):

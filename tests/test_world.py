@@ -11,7 +11,8 @@ from opiga_ti.kernels import codes
 
 from opiga_ti import simulate
 from opiga_ti.controllers import REGISTRY
-from opiga_ti.layouts import Layout, generate_layout
+from opiga_ti.environments import generate_layout
+from opiga_ti.layouts import Layout
 from opiga_ti.simulator import prepare
 
 from .helpers import body_clearance, ray_to_disc, ray_to_rectangles, small
@@ -100,7 +101,7 @@ def test_ray_distances_match_a_numpy_hand_computation():
     batch.set("pos", pos)
     batch.set("pos_prev", pos)
     batch.set("dirv", dirv)
-    batch.world.sense(0, 3, 12, ctrl.code)
+    batch.world.sense(0, 3, 12, ctrl.kernel)
     got = batch.get("reading")
     checked = 0
     for t in range(3):

@@ -1,12 +1,125 @@
-"""The controller registry: algorithm name -> class."""
+"""The controller registry: every search algorithm the package can run, by name.
 
+The five of the paper are registered here; one from outside the package is added by
+`register_controller(cls)` (in a module given to `--plugin path/to/module.py`, or in an
+installed package that names its class in the entry-point group `opiga_ti.controllers`).
+Every list of algorithms, title and colour in the package comes from here.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.metadata
+import importlib.util
+import sys
+from pathlib import Path
+
+from ..errors import ConfigError
+from ..kernels.controller import KernelController
 from .base import Controller
 from .cells import LearningAutomataSearch, Scaam
 from .opiga import OpiGA
 from .walks import CorrelatedRandomWalk, LevyWalk
 
-REGISTRY: dict[str, type[Controller]] = {
-    cls.name: cls for cls in (OpiGA, CorrelatedRandomWalk, LevyWalk, LearningAutomataSearch, Scaam)
-}
+ENTRY_POINTS = "opiga_ti.controllers"
+REGISTRY: dict[str, type[Controller]] = {}
+_installed_loaded = False
 
-__all__ = ["REGISTRY", "Controller"]
+
+def register_controller(cls: type[Controller]) -> type[Controller]:
+    """Add a Controller subclass under `cls.name` (usable as a class decorator).
+
+    Raises:
+        ConfigError: not a Controller, a name that is not a lowercase identifier, a
+            name already registered to another class, or a kernel that is not a
+            `KernelController`.
+    """
+    if not (isinstance(cls, type) and issubclass(cls, Controller)):
+        raise ConfigError(f"register_controller takes a Controller subclass, got {cls!r}")
+    name = cls.name
+    if not (isinstance(name, str) and name.isidentifier() and name == name.lower()):
+        raise ConfigError(f"controller name must be a lowercase identifier, got {name!r}")
+    if REGISTRY.get(name, cls) is not cls:
+        raise ConfigError(f"a controller named {name!r} is already registered")
+    if not isinstance(cls.kernel, KernelController):
+        raise ConfigError(f"controller {name!r}: kernel must be a KernelController")
+    REGISTRY[name] = cls
+    return cls
+
+
+for _cls in (OpiGA, CorrelatedRandomWalk, LevyWalk, LearningAutomataSearch, Scaam):
+    register_controller(_cls)
+BUILT_IN = tuple(REGISTRY)
+
+
+def _load_installed() -> None:
+    """Register the controllers of installed packages (entry-point group), once."""
+    global _installed_loaded
+    if _installed_loaded:
+        return
+    _installed_loaded = True
+    for ep in importlib.metadata.entry_points(group=ENTRY_POINTS):
+        register_controller(ep.load())
+
+
+def names() -> tuple[str, ...]:
+    """Every registered algorithm: the paper's five first, then plugins in order."""
+    _load_installed()
+    return tuple(REGISTRY)
+
+
+def get(name: str) -> type[Controller]:
+    """The controller class of `name`; ConfigError listing the choices if unknown."""
+    if name not in names():
+        raise ConfigError(f"unknown algorithm {name!r}; choose one of {', '.join(names())}")
+    return REGISTRY[name]
+
+
+def title(name: str) -> str:
+    """The algorithm's name in figures and the report (the name itself if unknown)."""
+    return REGISTRY[name].title if name in REGISTRY else name
+
+
+def colour(name: str) -> str:
+    return REGISTRY[name].colour if name in REGISTRY else Controller.colour
+
+
+def load_plugin(spec: str) -> None:
+    """Import a plugin: a path to a .py file or an importable module name. Importing it
+    registers its controllers (it calls `register_controller`)."""
+    path = Path(spec)
+    if spec.endswith(".py"):
+        if not path.is_file():
+            raise ConfigError(f"plugin {spec} not found")
+        name = f"opiga_plugin_{path.stem}"
+        if name in sys.modules:
+            return
+        module_spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(module_spec)
+        sys.modules[name] = module
+        try:
+            module_spec.loader.exec_module(module)
+        except ConfigError:
+            del sys.modules[name]
+            raise
+        except Exception as exc:
+            del sys.modules[name]
+            raise ConfigError(f"plugin {spec} failed to load: {exc}") from None
+        return
+    try:
+        importlib.import_module(spec)
+    except ImportError as exc:
+        raise ConfigError(f"plugin {spec!r} cannot be imported: {exc}") from None
+
+
+__all__ = [
+    "BUILT_IN",
+    "REGISTRY",
+    "Controller",
+    "colour",
+    "get",
+    "load_plugin",
+    "names",
+    "register_controller",
+    "title",
+]

@@ -1,9 +1,11 @@
-"""The controller interface: what every search algorithm provides to the simulator.
+"""The controller interface: everything about a search algorithm, in one class.
 
-A controller has two halves. Its per-step rules run inside the kernels
-(kernels/steering.py, chosen by `code`); its Python half sets per-robot
-fields at the start of a run, acts at the sync steps it asks for, and carries
-learned state from one trial to another.
+A controller has two halves. Its per-step rules run inside the kernels: `kernel`, a
+`kernels.controller.KernelController` of `@ti.func` hooks, with the world fields it
+declares in `fields()`. Its Python half writes its parameters, sets per-robot fields at
+the start of a run, acts at the sync steps it asks for, and carries learned state from
+one trial to another. `register_controller` (opiga_ti.controllers) adds a subclass to
+every experiment, figure, report and test.
 """
 
 from __future__ import annotations
@@ -11,25 +13,60 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..errors import ConfigError
+from ..kernels.controller import FieldSpec, KernelController
+
 
 class Controller:
-    """Base class. Subclasses set `name` and `code`, and override what they need.
+    """Base class. Subclasses set the class attributes and override what they need.
+
+    Class attributes:
+        name: the algorithm's name in configs, tables and CLIs ("crw").
+        title: its name in figures and the report ("CRW").
+        colour: its colour in figures (a matplotlib colour).
+        kernel: its in-kernel hooks.
+        settings: the dataclass of its config section (`[name]` in TOML), or None.
+        state_keys: learned state kept across trials; empty for memoryless controllers.
 
     Args:
         config: the run's `SimConfig`.
     """
 
     name = "base"
-    code = -1
-    #: Learned state kept across trials; empty for memoryless controllers.
+    title = "base"
+    colour = "#7f7f7f"
+    kernel: KernelController = KernelController("base")
+    settings: type | None = None
     state_keys: tuple[str, ...] = ()
 
     def __init__(self, config):
         self.config = config
 
-    # Sizes of controller-specific fields.
-    las_cells = 1
-    scaam_cells = 1
+    @property
+    def options(self):
+        """This controller's settings from the run's config (an instance of `settings`)."""
+        return self.config.section(self.name)
+
+    def fields(self) -> tuple[FieldSpec, ...]:
+        """World fields of this controller beyond the world's own (kernels/world.py)."""
+        return ()
+
+    def write_params(self, fp: np.ndarray, ip: np.ndarray, layout) -> None:
+        """Write this controller's entries of the kernels' parameter tables (kernels.codes
+        FP_* and IP_*) for a run over `layout`."""
+
+    def trial_every(self) -> int:
+        """Steps between calls of the kernel's `trial_step` hook in the per-step schedule
+        (0: it does nothing)."""
+        return 0
+
+    def memory_bytes(self, n_robots: int) -> int:
+        """Bytes per trial of this controller's fields (sweep chunk sizing)."""
+        total = 0
+        for spec in self.fields():
+            count = int(np.prod(spec.extra, dtype=np.int64)) * (2 if spec.dtype == "vec2" else 1)
+            total += 4 * count * (n_robots if spec.kind == "robot" else 1)
+        return total
 
     def start(self, batch, initial_state: dict | None) -> None:
         """Fill per-robot fields before step 0 (speeds, learned state)."""
@@ -55,8 +92,6 @@ class Controller:
 
     def check_state(self, initial_state: dict | None, batch) -> None:
         """Reject an initial state this controller cannot use."""
-        from ..errors import ConfigError
-
         if not initial_state:
             return
         missing = [k for k in self.state_keys if k not in initial_state]

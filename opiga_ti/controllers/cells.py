@@ -11,15 +11,20 @@ so the rules are interpretations (README, Model section).
   with a half-life, and each decision turns to the 4-neighbour cell with the
   fewest marks.
 
-Both run in kernels/steering.py; here are their start states and the numpy
-twins of the LAS updates used by the tests.
+Both run in the kernels (kernels/ctrl_las.py, ctrl_scaam.py); here are their parameters,
+start states and the numpy twins of the LAS updates used by the tests.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from ..config import LasConfig, ScaamConfig, steps
 from ..kernels import codes
+from ..kernels.ctrl_las import LAS
+from ..kernels.ctrl_las import fields as las_fields
+from ..kernels.ctrl_scaam import SCAAM
+from ..kernels.ctrl_scaam import fields as scaam_fields
 from .base import Controller
 
 
@@ -40,12 +45,27 @@ def las_penalty(p: np.ndarray, cell: int, b: float) -> np.ndarray:
 
 class LearningAutomataSearch(Controller):
     name = "las"
-    code = codes.CTRL_LAS
+    title = "LAS"
+    colour = "#9467bd"
+    kernel = LAS
+    settings = LasConfig
     state_keys = ("las_p",)
 
     def __init__(self, config):
         super().__init__(config)
         self.las_cells = config.las.cells_per_side**2
+
+    def fields(self):
+        return las_fields(self.las_cells)
+
+    def write_params(self, fp, ip, layout):
+        las, dt = self.config.las, self.config.dt_s
+        fp[codes.FP_LAS_A] = las.reward_a
+        fp[codes.FP_LAS_B] = las.penalty_b
+        fp[codes.FP_LAS_CELL] = layout.side_m / las.cells_per_side
+        ip[codes.IP_LAS_CELLS] = las.cells_per_side
+        ip[codes.IP_LAS_DWELL] = steps(las.dwell_s, dt)
+        ip[codes.IP_LAS_TIMEOUT] = steps(las.travel_timeout_s, dt)
 
     def start(self, batch, initial_state):
         super().start(batch, initial_state)
@@ -64,12 +84,30 @@ class LearningAutomataSearch(Controller):
 
 class Scaam(Controller):
     name = "scaam"
-    code = codes.CTRL_SCAAM
+    title = "SCAAM"
+    colour = "#ff7f0e"
+    kernel = SCAAM
+    settings = ScaamConfig
     state_keys = ("marks",)
 
     def __init__(self, config):
         super().__init__(config)
         self.scaam_cells = config.scaam.cells_per_side
+
+    def fields(self):
+        return scaam_fields(self.scaam_cells)
+
+    def write_params(self, fp, ip, layout):
+        scaam = self.config.scaam
+        fp[codes.FP_SCAAM_CELL] = layout.side_m / scaam.cells_per_side
+        fp[codes.FP_SCAAM_DECAY] = 0.5 ** (scaam.mark_interval_s / scaam.half_life_s)
+        ip[codes.IP_SCAAM_CELLS] = scaam.cells_per_side
+        ip[codes.IP_SCAAM_EVERY] = self.trial_every()
+        ip[codes.IP_SCAAM_ON_ENTRY] = int(scaam.on_cell_entry)
+        ip[codes.IP_SCAAM_PREFER_AHEAD] = int(scaam.prefer_ahead)
+
+    def trial_every(self):
+        return steps(self.config.scaam.mark_interval_s, self.config.dt_s)
 
     def start(self, batch, initial_state):
         super().start(batch, initial_state)

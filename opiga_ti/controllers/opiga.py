@@ -22,7 +22,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from ..config import OpigaConfig, steps
 from ..kernels import codes
+from ..kernels.ctrl_opiga import FIELDS, OPIGA
 from ..rng import uniform
 from .base import Controller
 
@@ -105,7 +107,10 @@ class OpiGA(Controller):
     """Online progressive-improvement GA; see the module docstring."""
 
     name = "opiga"
-    code = codes.CTRL_OPIGA
+    title = "OPI-GA"
+    colour = "#d62728"
+    kernel = OPIGA
+    settings = OpigaConfig
     state_keys = ("speed", "reward", "penalty", "threshold", "pmf", "succ")
 
     def __init__(self, config):
@@ -116,6 +121,17 @@ class OpiGA(Controller):
         self.bits: dict[str, np.ndarray] = {}
         self.generation = np.zeros(1, dtype=np.int64)  # per trial
         self._log: list[pd.DataFrame] = []
+
+    def fields(self):
+        return FIELDS
+
+    def write_params(self, fp, ip, layout):
+        g = self.config.opiga
+        fp[codes.FP_BOOST] = g.boost
+        fp[codes.FP_PMF_STEP] = g.pmf_step
+        fp[codes.FP_ALPHA_COLLECT] = g.alpha_collect
+        fp[codes.FP_ALPHA_COLLISION] = g.alpha_collision
+        ip[codes.IP_WINDOW] = steps(g.strategy_duration_s, self.config.dt_s)
 
     # -- GA operators on the whole batch
     def _draws(self, batch, counter, stream_base, size):
@@ -172,10 +188,10 @@ class OpiGA(Controller):
         self._apply_genes(batch, np.ones(batch.n_trials, dtype=bool))
 
     def sync_steps(self, n_steps):
-        steps = set()
+        boundaries = set()
         for g in np.unique(self.generation_steps):
-            steps.update(range(int(g), n_steps, int(g)))
-        return sorted(steps)
+            boundaries.update(range(int(g), n_steps, int(g)))
+        return sorted(boundaries)
 
     def _record(self, batch, step, trials, complete):
         get = batch.get

@@ -1,10 +1,14 @@
 """Memoryless baselines (paper section 4.1): correlated random walk and Levy walk.
 
 Both keep no learned state, so a trial that starts "from another trial's end
-state" starts as any other. Their rules run in kernels/steering.py.
+state" starts as any other. Their rules run in kernels/ctrl_crw.py and ctrl_levy.py.
 """
 
+from ..config import CrwConfig, LevyConfig
 from ..kernels import codes
+from ..kernels.ctrl_crw import CRW
+from ..kernels.ctrl_levy import FIELDS as LEVY_FIELDS
+from ..kernels.ctrl_levy import LEVY
 from .base import Controller
 
 
@@ -12,11 +16,26 @@ class CorrelatedRandomWalk(Controller):
     """Every `crw.interval_s`: ahead with `crw.p_ahead`, else left, right or back."""
 
     name = "crw"
-    code = codes.CTRL_CRW
+    title = "CRW"
+    colour = "#1f77b4"
+    kernel = CRW
+    settings = CrwConfig
 
 
 class LevyWalk(Controller):
     """Straight runs, lengths ~ l^-mu on [min_run_m, max_run_m], a uniform new heading."""
 
     name = "levy"
-    code = codes.CTRL_LEVY
+    title = "Levy"
+    colour = "#2ca02c"
+    kernel = LEVY
+    settings = LevyConfig
+
+    def fields(self):
+        return LEVY_FIELDS
+
+    def write_params(self, fp, ip, layout):
+        levy = self.config.levy
+        fp[codes.FP_LEVY_MU] = levy.mu
+        fp[codes.FP_LEVY_MIN] = levy.min_run_m
+        fp[codes.FP_LEVY_MAX] = levy.max_run_m or layout.side_m

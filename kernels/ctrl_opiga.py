@@ -1,0 +1,170 @@
+"""OPI-GA's behaviour component (paper Algorithm 2), in the kernels: energy, the strategy
+PMF and its updates, strategy resampling, and the fitness exchanged when robots meet.
+It is per step and per event, so it runs here; the GA component (Algorithm 1) runs in
+numpy at generation boundaries (`opiga_ti.controllers.opiga`)."""
+
+from .backend import ti
+from .codes import (
+    CIRCULAR,
+    CORRELATED,
+    EV_ENERGY_OUT,
+    EV_STRATEGY_END,
+    FORWARD,
+    FP_ALPHA_COLLECT,
+    FP_ALPHA_COLLISION,
+    FP_BOOST,
+    FP_DT,
+    FP_PMF_STEP,
+    IP_CRW_EVERY,
+    IP_WINDOW,
+    N_STRATEGIES,
+    S_CIRCLE_DIR,
+    S_RESAMPLE_ENERGY,
+    S_RESAMPLE_FIND,
+    S_RESAMPLE_WINDOW,
+)
+from .controller import FieldSpec, KernelController
+from .geometry import _func_left, _func_right
+from .rng import _func_uniform
+from .steering import _func_crw_turn
+
+FIELDS = (
+    FieldSpec("pmf", extra=(N_STRATEGIES,), reset=1.0 / N_STRATEGIES),  # strategy PMF
+    FieldSpec("succ", "i32", (N_STRATEGIES,)),  # finds per strategy
+    FieldSpec("found", "i32"),  # finds this generation
+    FieldSpec("found_win", "i32"),  # 1 if a find in the current strategy window
+    FieldSpec("energy"),
+    FieldSpec("e0"),  # energy reward (a gene)
+    FieldSpec("penalty"),  # energy per s (a gene)
+    FieldSpec("threshold", "i32"),  # finds before the PMF follows the counts (a gene)
+    FieldSpec("strategy", "i32"),  # FORWARD, CIRCULAR or CORRELATED
+    FieldSpec("turn_sign", "i32", reset=1),  # circular strategy: +1 left, -1 right
+    FieldSpec("enc_g", "i32"),  # encounters this generation
+    FieldSpec("enc_fit_g", "i32"),  # ... with a fitter robot
+    FieldSpec("mate", "i32", reset=-1),  # fittest robot met this generation, or -1
+    FieldSpec("mate_f", reset=-1.0),  # its fitness
+)
+
+
+@ti.func
+def _func_fitness(w: ti.template(), t, j):
+    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0): the paper's fitness, as printed."""
+    f = w.fp[FP_ALPHA_COLLECT] * ti.cast(w.c_g[t, j], ti.f32)
+    if w.e_g[t, j] > 0:
+        f += w.fp[FP_ALPHA_COLLISION] / ti.cast(w.e_g[t, j], ti.f32)
+    return f
+
+
+@ti.func
+def _func_opiga_met(w: ti.template(), t, i, f_j, r_j):
+    """Count the encounter for this generation and remember r_j if fitter than every
+    robot met so far."""
+    w.enc_g[t, i] += 1
+    if f_j > _func_fitness(w, t, i):
+        w.enc_fit_g[t, i] += 1
+        # Equal fitness: the lower id, so the result does not depend on meeting order.
+        if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
+            w.mate[t, i] = r_j
+            w.mate_f[t, i] = f_j
+
+
+@ti.func
+def _func_pmf_normalise(w: ti.template(), t, i):
+    """Clip at 0 and rescale the strategy PMF to sum 1 (uniform if it sums to 0)."""
+    total = 0.0
+    for k in ti.static(range(N_STRATEGIES)):
+        w.pmf[t, i, k] = ti.max(w.pmf[t, i, k], 0.0)
+        total += w.pmf[t, i, k]
+    for k in ti.static(range(N_STRATEGIES)):
+        if total > 0.0:
+            w.pmf[t, i, k] = w.pmf[t, i, k] / total
+        else:
+            w.pmf[t, i, k] = 1.0 / N_STRATEGIES
+
+
+@ti.func
+def _func_pmf_resample(w: ti.template(), t, i, step, stream):
+    """Draw the strategy from the PMF."""
+    u = _func_uniform(w.tseed[t], w.rid[t, i], step, stream)
+    chosen = N_STRATEGIES - 1
+    found = 0
+    acc = 0.0
+    for k in ti.static(range(N_STRATEGIES - 1)):
+        acc += w.pmf[t, i, k]
+        if found == 0 and u < acc:
+            chosen = k
+            found = 1
+    w.strategy[t, i] = chosen
+
+
+@ti.func
+def _func_opiga_clock(w: ti.template(), t, i, step):
+    """Strategy-duration boundary: the +-step PMF update, then a fresh strategy."""
+    window = w.ip[IP_WINDOW]
+    if step % window == 0:
+        if step > 0:
+            s = w.strategy[t, i]
+            delta = w.fp[FP_PMF_STEP]
+            if w.found_win[t, i] == 0:
+                delta = -delta
+            w.pmf[t, i, s] = w.pmf[t, i, s] + delta
+            _func_pmf_normalise(w, t, i)
+            w.events[t, i] |= EV_STRATEGY_END
+        _func_pmf_resample(w, t, i, step, S_RESAMPLE_WINDOW)
+        w.found_win[t, i] = 0
+        w.turn_sign[t, i] = (
+            1 if _func_uniform(w.tseed[t], w.rid[t, i], step, S_CIRCLE_DIR) < 0.5 else -1
+        )
+
+
+@ti.func
+def _func_opiga_search(w: ti.template(), t, i, step):
+    """Energy bookkeeping and the current strategy's heading, while searching."""
+    w.energy[t, i] -= w.penalty[t, i] * w.fp[FP_DT]
+    if w.energy[t, i] <= 0.0 and w.penalty[t, i] > 0.0:
+        w.pmf[t, i, FORWARD] = w.pmf[t, i, FORWARD] * w.fp[FP_BOOST]
+        _func_pmf_normalise(w, t, i)
+        _func_pmf_resample(w, t, i, step, S_RESAMPLE_ENERGY)
+        w.energy[t, i] = w.e0[t, i]
+        w.events[t, i] |= EV_ENERGY_OUT
+    s = w.strategy[t, i]
+    window = w.ip[IP_WINDOW]
+    quarter = ti.max(window // 4, 1)
+    k = step % window
+    if s == CIRCULAR:
+        if k > 0 and k % quarter == 0:
+            d = w.dirv[t, i]
+            w.dirv[t, i] = _func_left(d) if w.turn_sign[t, i] > 0 else _func_right(d)
+    elif s == CORRELATED:
+        if step % w.ip[IP_CRW_EVERY] == 0:
+            _func_crw_turn(w, t, i, step)
+
+
+@ti.func
+def _func_opiga_pickup(w: ti.template(), t, i, step, xy):
+    """Algorithm 2 lines 13-19: a picked-up object (at xy) updates energy, counts, PMF."""
+    s = w.strategy[t, i]
+    w.energy[t, i] += w.e0[t, i]
+    w.succ[t, i, s] += 1
+    w.found[t, i] += 1
+    w.found_win[t, i] = 1
+    if w.found[t, i] < w.threshold[t, i]:
+        w.pmf[t, i, s] = w.pmf[t, i, s] * w.fp[FP_BOOST]
+        _func_pmf_normalise(w, t, i)
+        w.energy[t, i] = w.e0[t, i]
+    else:
+        for k in ti.static(range(N_STRATEGIES)):
+            w.pmf[t, i, k] = ti.cast(w.succ[t, i, k], ti.f32)
+        _func_pmf_normalise(w, t, i)
+    _func_pmf_resample(w, t, i, step, S_RESAMPLE_FIND)
+
+
+OPIGA = KernelController(
+    "opiga",
+    clock=_func_opiga_clock,
+    search=_func_opiga_search,
+    on_pickup=_func_opiga_pickup,
+    fitness=_func_fitness,
+    met=_func_opiga_met,
+    shares_fitness=True,
+)

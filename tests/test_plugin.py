@@ -1,0 +1,121 @@
+"""A controller registered from outside the package (examples/spiral_search.py) runs in
+the comparison experiment and appears in its tables, figure bars and report."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import matplotlib.colors as mcolors
+import numpy as np
+import pandas as pd
+import pytest
+
+from opiga_ti import SimConfig, simulate, sweep
+from opiga_ti.config import merge, to_dict
+from opiga_ti.controllers import REGISTRY, get, names
+from opiga_ti.errors import ConfigError
+from opiga_ti.figures import fig_comparison, load_run
+
+from .conftest import EXAMPLES, SPIRAL
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_the_package_does_not_know_the_spiral():
+    mentions = [
+        p
+        for d in ("opiga_ti", "kernels")
+        for p in (ROOT / d).rglob("*.py")
+        if "spiral" in p.read_text().lower()
+    ]
+    assert mentions == []
+
+
+def test_the_spiral_is_registered_with_its_settings():
+    assert names()[-1] == "spiral" and get("spiral") is REGISTRY["spiral"]
+    config = merge(SimConfig(algorithm="spiral"), {"spiral": {"leg_m": 0.5}})
+    assert config.section("spiral").leg_m == 0.5
+    assert to_dict(config)["spiral"] == {"leg_m": 0.5}
+    assert SimConfig(algorithm="spiral").section("spiral").leg_m == 0.3
+    with pytest.raises(ConfigError, match="spiral.leg_m must be positive"):
+        merge(SimConfig(), {"spiral": {"leg_m": -1.0}})
+    with pytest.raises(ConfigError, match="unknown config key 'spiral.turns'"):
+        merge(SimConfig(), {"spiral": {"turns": 3}})
+
+
+def test_the_spiral_turns_left_after_legs_that_grow():
+    """Alone in an empty arena from the nest, a robot's legs are L, L, 2L, 2L, ..."""
+    config = SimConfig(
+        algorithm="spiral", n_robots=1, n_trials=1, duration_s=20.0, trace_every=1,
+        robot={"headings": "compass4", "recognition_per_s": 0.0},
+        layout={"n_objects": 1},
+    )  # fmt: skip
+    trace = simulate(config).trace
+    heading = np.round(trace["heading"].to_numpy() / (np.pi / 2)).astype(int) % 4
+    turns = np.flatnonzero(np.diff(heading) != 0)
+    assert len(turns) >= 4
+    assert set((heading[turns + 1] - heading[turns]) % 4) == {1}  # every turn is a left
+    xy = trace[["x", "y"]].to_numpy()
+    legs = np.linalg.norm(np.diff(xy[np.r_[0, turns + 1]], axis=0), axis=1)
+    leg = 0.3
+    for k, length in enumerate(legs[:4]):
+        assert length == pytest.approx(leg * (k // 2 + 1), abs=0.04)
+
+
+@pytest.fixture(scope="module")
+def spiral_run(tmp_path_factory):
+    out = tmp_path_factory.mktemp("spiral")
+    config = out / "spiral.toml"
+    config.write_text(
+        '[sweep]\nalgorithms = ["opiga", "crw", "spiral"]\ncomparison_populations = [5]\n'
+        "comparison_trials = 3\n"
+    )
+    args = ["--plugin", str(SPIRAL), "--config", str(config), "--experiment", "comparison"]
+    args += ["--preset", "quick", "--out", str(out / "run"), "--no-progress"]
+    assert sweep.main(args) == 0
+    return out / "run"
+
+
+def test_spiral_rows_in_the_comparison(spiral_run):
+    trials = pd.read_parquet(spiral_run / "comparison" / "trials.parquet")
+    rows = trials[trials.algorithm == "spiral"]
+    assert len(rows) == 3 * 3 and set(rows.env) == {"rn", "pl", "urban"}
+    assert (rows.collected >= 0).all()
+
+
+def test_spiral_bars_in_the_comparison_figure(spiral_run):
+    fig, _ = fig_comparison(load_run(spiral_run), "rn")
+    ax = fig.axes[0]
+    handles, labels = ax.get_legend_handles_labels()
+    bars = handles[labels.index("Spiral")]
+    assert mcolors.to_hex(bars.patches[0].get_facecolor()) == REGISTRY["spiral"].colour
+
+
+def test_spiral_rows_in_the_report(spiral_run):
+    lines = (spiral_run / "report.md").read_text().splitlines()
+    start = next(k for k, line in enumerate(lines) if line.startswith("| environment | robots"))
+    header = [c.strip() for c in lines[start].split("|")]
+    column = header.index("Spiral")
+    rows = [line.split("|") for line in lines[start + 2 :] if line.startswith("|")]
+    rows = rows[: next((k for k, r in enumerate(rows) if len(r) != len(header)), len(rows))]
+    assert len(rows) == 3  # three environments, one population
+    assert all(r[column].strip() for r in rows)  # a mean [interval] for the spiral in each
+    claims = [line for line in lines if line.startswith("| ") and "means:" in line]
+    assert claims and all("Spiral" in line for line in claims if "population 5" in line)
+
+
+def test_a_bad_plugin_is_one_error_line(tmp_path):
+    broken = tmp_path / "broken.py"
+    broken.write_text("raise RuntimeError('no')\n")
+    for spec, message in (
+        (str(broken), "failed to load: no"),
+        (str(tmp_path / "missing.py"), "not found"),
+        ("no_such_module_xyz", "cannot be imported"),
+    ):
+        out = subprocess.run(
+            [sys.executable, "-m", "opiga_ti.sweep", "--plugin", spec, "--list"],
+            capture_output=True, text=True, cwd=EXAMPLES.parent,
+        )  # fmt: skip
+        assert out.returncode == 2
+        assert out.stderr.strip().splitlines() == [f"error: {out.stderr.strip()[7:]}"]
+        assert message in out.stderr
