@@ -20,7 +20,6 @@ needs beyond the world's own are declared as `FieldSpec`s; the world allocates t
 name, so hooks read them as `w.<name>`.
 """
 
-
 from collections.abc import Callable
 from dataclasses import dataclass
 

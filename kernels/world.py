@@ -6,7 +6,7 @@ trials through `layout_of`). Fields are allocated once at a capacity and
 reused: kernels take the sizes in use as arguments, so a new run of another
 size does not recompile.
 
-Two schedules run the same `@ti.func` physics (kernels/physics.py):
+Two schedules run the same `@ti.func` physics (kernels/sensing.py, physics.py, cells.py):
 - `run_fused(s0, s1, ...)`: one launch for many steps, parallel over trials,
   each trial's steps and robots serial inside (CPU, many trials);
 - `run_per_step(s0, s1, ...)`: one launch per step whose phases each run in
@@ -16,21 +16,17 @@ Two schedules run the same `@ti.func` physics (kernels/physics.py):
 from dataclasses import dataclass
 
 from .backend import Field, MatrixField, current_arch, ti
-from .codes import IP_ROBOT_BINS, N_FP, N_IP
-from .controller import FieldSpec
-from .physics import (
-    NO_CLAIM,
-    _func_act,
+from .cells import (
     _func_column_starts,
     _func_column_total,
     _func_count,
     _func_count_trial,
-    _func_resolve,
     _func_scatter,
-    _func_sense,
-    _func_sense_cells,
-    _func_sense_trial,
 )
+from .codes import IP_ROBOT_BINS, N_FP, N_IP
+from .controller import FieldSpec
+from .physics import NO_CLAIM, _func_act, _func_resolve
+from .sensing import _func_sense, _func_sense_cells, _func_sense_trial
 
 (
     PHASE_COUNT,
@@ -191,13 +187,21 @@ class World:
                 total += (1 if value.dtype in (ti.u8, ti.i8) else 4) * count
         return total
 
+    def reset_claims(self, n_trials: int, n_objects: int) -> None:
+        """Mark every object of the first n_trials trials unclaimed."""
+        self._kernel_reset_claims(n_trials, n_objects)
+
+    def run_fused(self, s0, s1, n_trials, n, ctrl, ablate=0) -> None:
+        """Steps [s0, s1) of n_trials trials with n robots each, in one launch."""
+        self._kernel_fused(s0, s1, n_trials, n, ctrl, ablate)
+
     @ti.kernel
-    def reset_claims(self, n_trials: ti.i32, n_objects: ti.i32):
+    def _kernel_reset_claims(self, n_trials: ti.i32, n_objects: ti.i32):
         for t, o in ti.ndrange(n_trials, n_objects):
             self.claim[t, o] = NO_CLAIM
 
     @ti.kernel
-    def run_fused(
+    def _kernel_fused(
         self,
         s0: ti.i32,
         s1: ti.i32,
@@ -217,12 +221,12 @@ class World:
                     _func_resolve(self, t, i, step, ctrl)
 
     @ti.kernel
-    def _trial_phase(self, step: ti.i32, n_trials: ti.i32, ctrl: ti.template()):
+    def _kernel_trial_phase(self, step: ti.i32, n_trials: ti.i32, ctrl: ti.template()):
         for t in range(n_trials):
             ctrl.trial_step(self, t, step)
 
     @ti.kernel
-    def _phases(
+    def _kernel_phases(
         self,
         phases: ti.template(),
         step: ti.i32,
@@ -305,9 +309,9 @@ class World:
         """Phase 1 for one step: through the cell list (refiled first) in spatial
         worlds, else over all pairs."""
         if self.spatial and not ablate:
-            self._phases(self._file() + (PHASE_SENSE_CELLS,), step, n_trials, n, -1, ctrl, 0)
+            self._kernel_phases(self._file() + (PHASE_SENSE_CELLS,), step, n_trials, n, -1, ctrl, 0)
         else:
-            self._phases((PHASE_SENSE_ALL,), step, n_trials, n, -1, ctrl, ablate)
+            self._kernel_phases((PHASE_SENSE_ALL,), step, n_trials, n, -1, ctrl, ablate)
 
     def run_per_step(self, s0, s1, n_trials, n, ctrl, trial_every=0, ablate=0):
         """Steps [s0, s1), one launch per step, parallel over (trial, robot) within
@@ -324,8 +328,8 @@ class World:
         carry = cells and self.robots_outer  # resolve carried into the next launch
         for step in range(s0, s1):
             if trial_every and step > 0 and step % trial_every == 0:
-                self._trial_phase(step, n_trials, ctrl)
+                self._kernel_trial_phase(step, n_trials, ctrl)
             pending = step - 1 if carry and step > s0 else -1
-            self._phases(phases, step, n_trials, n, pending, ctrl, ablate)
+            self._kernel_phases(phases, step, n_trials, n, pending, ctrl, ablate)
         if carry and s1 > s0:
-            self._phases((PHASE_RESOLVE,), s1 - 1, n_trials, n, -1, ctrl, ablate)
+            self._kernel_phases((PHASE_RESOLVE,), s1 - 1, n_trials, n, -1, ctrl, ablate)

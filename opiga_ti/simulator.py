@@ -1,5 +1,6 @@
 """Run a batch of trials: layouts -> world fields -> kernels, with the controller's
-Python half at its sync steps. `simulate(config)` is the public entry point.
+Python half at its sync steps. `simulate(config)` is the public entry point; the world
+and its numpy access are in opiga_ti.batch, the result tables in opiga_ti.tables.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ import numpy as np
 import pandas as pd
 
 from . import controllers, kernels
+from .batch import Batch, get_world
 from .config import SimConfig, steps
 from .environments import generate_layout
 from .errors import ConfigError
@@ -19,6 +21,7 @@ from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
+from .tables import object_table, robot_table, trace_table, trial_table
 from .values import convert, seed_array
 
 codes = kernels.codes
@@ -26,101 +29,10 @@ _S_START_HEADING = 900
 _COMPASS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # headings 0..270 deg
 PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
 PROGRESS_EVERY = 1024  # steps between progress callbacks
-REPORT_TIMES_S = (10, 30, 60, 150, 300)  # collections are also reported at these times
 
 
 def _pow2(n: int, least: int = 1) -> int:
     return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
-
-
-# ---------------------------------------------------------------- the batch context
-_WORLDS: dict = {}
-
-
-def get_world(capacity: tuple) -> kernels.World:
-    """A World of this capacity, reused across runs so kernels compile once."""
-    if capacity not in _WORLDS:
-        _WORLDS[capacity] = kernels.World(*capacity)
-    return _WORLDS[capacity]
-
-
-class Batch:
-    """The run in progress: its world, sizes and seeds, and numpy access to fields.
-
-    `get(name)` returns a copy of the in-use block [:T, :N, ...] of a robot
-    field, in robot-id order; `set(name, values)` writes it (values broadcast to
-    that block). Spatial runs keep robots in cell order in memory (`reorder`);
-    get and set hide that.
-    """
-
-    def __init__(self, world, config: SimConfig, seeds: np.ndarray):
-        self.world = world
-        self.config = config
-        self.seeds = seeds.astype(np.uint32)
-        self.n_trials = len(seeds)
-        self.n_robots = config.n_robots
-        self.shape = (self.n_trials, self.n_robots)
-        self._t = np.arange(self.n_trials)[:, None]
-        self.rid = None  # (T, N) robot id in each slot; None: slot k holds robot k
-        # (T, O) layout index of each kernel object (spatial worlds number objects in bin
-        # order); None: kernel object k is the layout's object k.
-        self.object_order = None
-
-    def get(self, name: str) -> np.ndarray:
-        block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]
-        if self.rid is None:
-            return block.copy()
-        out = np.empty_like(block)
-        out[self._t, self.rid] = block
-        return out
-
-    def set(self, name: str, values) -> None:
-        f = getattr(self.world, name)
-        full = f.to_numpy()
-        block = full[: self.n_trials, : self.n_robots]
-        values = np.broadcast_to(np.asarray(values, dtype=full.dtype), block.shape)
-        block[...] = values if self.rid is None else values[self._t, self.rid]
-        f.from_numpy(full)
-
-    def take_events(self, trials: np.ndarray | None = None) -> np.ndarray:
-        """(T, N) int32: the `kernels.codes.EV_*` bits each robot raised since they were
-        last taken (or the start); clears them, only in `trials` (bool (T,)) if given."""
-        events = self.get("events")
-        keep = np.zeros(self.n_trials, dtype=bool) if trials is None else ~trials
-        self.set("events", np.where(keep[:, None], events, 0))
-        return events
-
-    def reorder(self, cell_m: float) -> None:
-        """Sort each trial's robots into cell order in memory (identity kept in `rid`)."""
-        pos = self.world.pos.to_numpy()[: self.n_trials, : self.n_robots]
-        key = np.floor(pos[..., 0] / cell_m) * 1e6 + np.floor(pos[..., 1] / cell_m)
-        perm = np.argsort(key, axis=1, kind="stable")
-        for f in self.world.robot_fields:
-            full = f.to_numpy()
-            full[: self.n_trials, : self.n_robots] = full[: self.n_trials, : self.n_robots][
-                self._t, perm
-            ]
-            f.from_numpy(full)
-        self.rid = self.world.rid.to_numpy()[: self.n_trials, : self.n_robots].copy()
-
-    def get_trial(self, name: str) -> np.ndarray:
-        return getattr(self.world, name).to_numpy()[: self.n_trials].copy()
-
-    def get_objects(self, name: str) -> np.ndarray:
-        """(T, O) copy of a per-object field (taken_by, pick_step, drop_step) in each
-        layout's object order, whatever order the kernels number objects in."""
-        block = getattr(self.world, name).to_numpy()[: self.n_trials]
-        if self.object_order is None:
-            return block.copy()
-        out = np.empty_like(block)
-        out[self._t, self.object_order] = block
-        return out
-
-    def set_trial(self, name: str, values) -> None:
-        f = getattr(self.world, name)
-        full = f.to_numpy()
-        full[: self.n_trials] = values
-        f.from_numpy(full)
 
 
 @dataclass
@@ -470,14 +382,14 @@ def simulate(
     total_s = time.perf_counter() - t_start
     cpu_s = time.process_time() - cpu_start
 
-    robots = _robot_table(batch, config)
-    trials = _trial_table(robots, batch, config, layouts)
+    robots = robot_table(batch, config)
+    trials = trial_table(robots, batch, config, layouts)
     return SimResult(
         trials=trials,
         robots=robots,
         generations=controller.log(),
-        trace=_trace_table(frames, batch) if frames else None,
-        objects=_object_table(batch, layouts),
+        trace=trace_table(frames, batch) if frames else None,
+        objects=object_table(batch, layouts),
         end_state=controller.export_state(batch),
         layouts=layouts,
         timing={
@@ -489,99 +401,4 @@ def simulate(
             "schedule": schedule,
             "world_bytes": batch.world.nbytes(),  # the fields of the world this run used
         },
-    )
-
-
-def _robot_table(batch: Batch, config: SimConfig) -> pd.DataFrame:
-    t_idx, r_idx = np.meshgrid(np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij")
-    pos = batch.get("pos")
-    return pd.DataFrame(
-        {
-            "trial": t_idx.ravel(),
-            "robot": r_idx.ravel(),
-            "collected": batch.get("collected").ravel(),
-            "pickups": batch.get("pickups").ravel(),
-            "collisions": batch.get("collisions").ravel(),
-            "encounters": batch.get("encounters").ravel(),
-            "carrying": (batch.get("carried") >= 0).ravel(),
-            "x": pos[..., 0].ravel(),
-            "y": pos[..., 1].ravel(),
-        }
-    )
-
-
-def _trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) -> pd.DataFrame:
-    per = robots.groupby("trial")[
-        ["collected", "pickups", "collisions", "encounters", "carrying"]
-    ].sum()
-    taken = batch.get_objects("taken_by")
-    drop_s = (batch.get_objects("drop_step").astype(np.float64) + 1) * config.dt_s
-    layout_of = batch.layout_index
-    n_obj = np.array([len(layouts[k].objects) for k in layout_of])
-    taken_count = np.array([(taken[t, : n_obj[t]] >= 0).sum() for t in range(batch.n_trials)])
-    drop_s = np.where(drop_s > 0, drop_s, np.inf)
-    timeline = {
-        f"collected_by_{int(s)}s": (drop_s <= s).sum(axis=1)
-        for s in REPORT_TIMES_S
-        if s < config.duration_s
-    }
-    half_rank = np.maximum(np.ceil(n_obj / 2).astype(int) - 1, 0)
-    half = np.sort(drop_s, axis=1)[np.arange(batch.n_trials), half_rank]
-    return pd.DataFrame(
-        {
-            "trial": np.arange(batch.n_trials),
-            "seed": batch.seeds.astype(np.int64),
-            "env": [layouts[k].env for k in layout_of],
-            "env_seed": [int(layouts[k].env_seed) for k in layout_of],
-            "algorithm": config.algorithm,
-            "population": config.n_robots,
-            "learning_time_s": batch.learning_time_s,
-            "arena_side_m": layouts[0].side_m,
-            "duration_s": config.duration_s,
-            "collected": per["collected"].to_numpy(),
-            "pickups": per["pickups"].to_numpy(),
-            "collisions": per["collisions"].to_numpy(),
-            "encounters": per["encounters"].to_numpy(),
-            "carrying_at_end": per["carrying"].to_numpy(),
-            "objects_taken": taken_count,
-            "objects": n_obj,
-            **timeline,
-            "time_to_half_s": np.where(np.isfinite(half), half, np.nan),
-        }
-    )
-
-
-def _trace_table(frames, batch: Batch) -> pd.DataFrame:
-    """Long table of trace frames: trial, robot, step, x, y (m), heading (rad), state."""
-    n = batch.n_trials * batch.n_robots
-    t_idx, r_idx = np.meshgrid(np.arange(batch.n_trials), np.arange(batch.n_robots), indexing="ij")
-    return pd.DataFrame(
-        {
-            "trial": np.tile(t_idx.ravel(), len(frames)).astype(np.int32),
-            "robot": np.tile(r_idx.ravel(), len(frames)).astype(np.int32),
-            "step": np.repeat([f[0] for f in frames], n).astype(np.int32),
-            "x": np.concatenate([f[1][..., 0].ravel() for f in frames]),
-            "y": np.concatenate([f[1][..., 1].ravel() for f in frames]),
-            "heading": np.concatenate([f[2].ravel() for f in frames]).astype(np.float32),
-            "state": np.concatenate([f[3].ravel() for f in frames]).astype(np.int8),
-        }
-    )
-
-
-def _object_table(batch: Batch, layouts) -> pd.DataFrame:
-    """One row per (trial, object): where it lay and when it was picked up and delivered."""
-    counts = np.array([len(layouts[k].objects) for k in batch.layout_index], dtype=np.int64)
-    trial = np.repeat(np.arange(batch.n_trials), counts)
-    obj = np.arange(counts.sum()) - np.repeat(np.cumsum(counts) - counts, counts)
-    xy = np.concatenate([layouts[k].objects for k in batch.layout_index]).reshape(-1, 2)
-    return pd.DataFrame(
-        {
-            "trial": trial,
-            "object": obj,
-            "x": xy[:, 0],
-            "y": xy[:, 1],
-            "picked_step": batch.get_objects("pick_step")[trial, obj],
-            "dropped_step": batch.get_objects("drop_step")[trial, obj],
-            "picked_by": batch.get_objects("taken_by")[trial, obj],
-        }
     )

@@ -1,6 +1,6 @@
 """Test kernels that call the in-kernel controller functions on a prepared world."""
 
-from opiga_ti.kernels import ctrl_las, ctrl_levy, ctrl_opiga, ctrl_scaam, physics, steering
+from opiga_ti.kernels import ctrl_las, ctrl_levy, ctrl_opiga, ctrl_scaam, sensing, steering
 from opiga_ti.kernels.backend import ti
 
 
@@ -25,7 +25,7 @@ def opiga_clock(w: ti.template(), n_trials: ti.i32, n: ti.i32, step: ti.i32):
 @ti.kernel
 def encounter(w: ti.template(), i: ti.i32, j: ti.i32):
     """Robot i of trial 0 sees robot j (by slot)."""
-    physics._func_encounter(
+    sensing._func_encounter(
         w, 0, i, ctrl_opiga._func_fitness(w, 0, j), w.rid[0, j], ctrl_opiga.OPIGA
     )
 

@@ -12,7 +12,8 @@ from scipy import stats
 from opiga_ti.cli import run_cli
 from opiga_ti.environments import generate_layout
 from opiga_ti.figures import build_all, main
-from opiga_ti.report import AGREES, DISAGREES, NOT_TESTED, agreement, learning_time_table
+from opiga_ti.paper import AGREES, DISAGREES, NOT_TESTED, agreement
+from opiga_ti.stats import learning_time_table
 
 EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
 ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")

@@ -10,7 +10,8 @@ import pytest
 from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
-from opiga_ti import figures, sweep
+from opiga_ti import chunks as chunking
+from opiga_ti import figures, runs, sweep
 from opiga_ti.cli import run_cli
 from opiga_ti.config import SimConfig
 from opiga_ti.experiments import EXPERIMENTS, Cell
@@ -78,13 +79,13 @@ def test_split_chunks_give_every_planned_row(split_run, name):
     keys = ["phase", "algorithm", "env", "population", "learning_time_s", "recognition_per_s"]
     keys.append("trial")
     assert not trials.duplicated(keys).any()
-    chunks = sweep.plan_chunks(cells, base, grid.memory_budget_mb)
+    chunks = chunking.plan_chunks(cells, base, grid.memory_budget_mb)
     assert len(chunks) == len(trials)  # the budget split every trial into its own chunk
     manifest = json.loads((run / name / "manifest.json").read_text())
     assert manifest["status"] == "complete"
     for table, rows in manifest["rows"].items():
         assert len(pd.read_parquet(run / name / f"{table}.parquet")) == rows
-    planned = [sweep.planned_rows(c, 40) for c in chunks]
+    planned = [chunking.planned_rows(c, 40) for c in chunks]
     for table in TABLES:
         assert manifest["rows"].get(table, 0) == sum(p.get(table, 0) for p in planned)
 
@@ -96,7 +97,7 @@ def test_chunk_names_are_distinct_and_free_of_dots():
         for side in (1.4, 1.4000001, 6.324555320336759)
         for duration in (None, 10.0, 10.5)
     ]
-    names = [c.name for c in sweep.plan_chunks(cells, base, 1024.0)]
+    names = [c.name for c in chunking.plan_chunks(cells, base, 1024.0)]
     assert len(set(names)) == len(names) == 9
     assert all("." not in name for name in names)
 
@@ -144,17 +145,17 @@ class Killed(KeyboardInterrupt):
 def _count_writes(config: Path, names) -> int:
     with tempfile.TemporaryDirectory() as tmp:
         calls = []
-        original = sweep.write_atomic
+        original = runs.write_atomic
 
         def counting(path, write):
             calls.append(path)
             original(path, write)
 
-        sweep.write_atomic = counting
+        runs.write_atomic = counting
         try:
             assert _sweep(Path(tmp), config, *names) == 0
         finally:
-            sweep.write_atomic = original
+            runs.write_atomic = original
     return len(calls)
 
 
@@ -178,7 +179,7 @@ def test_a_sweep_killed_at_any_write_resumes_to_the_same_tables(kill_setup, kill
     file), then run the same command again: the tables equal an uninterrupted run's."""
     config, run, writes = kill_setup
     kill_at %= writes
-    original = sweep.write_atomic
+    original = runs.write_atomic
     calls = []
 
     def killing(path, write):
@@ -192,11 +193,11 @@ def test_a_sweep_killed_at_any_write_resumes_to_the_same_tables(kill_setup, kill
 
     with tempfile.TemporaryDirectory() as tmp:
         out = Path(tmp)
-        sweep.write_atomic = killing
+        runs.write_atomic = killing
         try:
             assert _sweep(out, config, *KILL_EXPERIMENTS) == 130
         finally:
-            sweep.write_atomic = original
+            runs.write_atomic = original
         assert _sweep(out, config, *KILL_EXPERIMENTS) == 0
         for name in KILL_EXPERIMENTS:
             for table, df in _tables(run / name).items():

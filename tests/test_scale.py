@@ -279,7 +279,7 @@ def test_the_gpu_schedule_gives_the_cpu_schedules_results(algorithm, monkeypatch
     (serial count, sense and act fused, resolve folded into the next step)."""
     from opiga_ti.kernels import world as world_module
 
-    from opiga_ti import simulator
+    from opiga_ti import batch as batch_module
 
     config = SimConfig(
         env="urban",
@@ -290,10 +290,10 @@ def test_the_gpu_schedule_gives_the_cpu_schedules_results(algorithm, monkeypatch
         layout=SMALL_CITY,
     )
     cpu = simulate(config)
-    monkeypatch.setattr(simulator, "_WORLDS", {})
+    monkeypatch.setattr(batch_module, "_WORLDS", {})
     monkeypatch.setattr(world_module, "current_arch", lambda: "cuda")
     gpu = simulate(config)
-    assert not next(iter(simulator._WORLDS.values())).robots_outer
+    assert not next(iter(batch_module._WORLDS.values())).robots_outer
     for col in ("collected", "pickups", "collisions", "encounters", "x", "y"):
         np.testing.assert_array_equal(gpu.robots[col], cpu.robots[col], err_msg=col)
     assert cpu.trials["pickups"].sum() > 0 and cpu.trials["encounters"].sum() > 0

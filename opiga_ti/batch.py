@@ -1,0 +1,97 @@
+"""The run in progress: a world of fields reused across runs of one capacity, and numpy
+access to the block of it a run uses (`Batch`)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from . import kernels
+from .config import SimConfig
+
+_WORLDS: dict = {}
+
+
+def get_world(capacity: tuple) -> kernels.World:
+    """A World of this capacity, reused across runs so kernels compile once."""
+    if capacity not in _WORLDS:
+        _WORLDS[capacity] = kernels.World(*capacity)
+    return _WORLDS[capacity]
+
+
+class Batch:
+    """The run in progress: its world, sizes and seeds, and numpy access to fields.
+
+    `get(name)` returns a copy of the in-use block [:T, :N, ...] of a robot
+    field, in robot-id order; `set(name, values)` writes it (values broadcast to
+    that block). Spatial runs keep robots in cell order in memory (`reorder`);
+    get and set hide that.
+    """
+
+    def __init__(self, world, config: SimConfig, seeds: np.ndarray):
+        self.world = world
+        self.config = config
+        self.seeds = seeds.astype(np.uint32)
+        self.n_trials = len(seeds)
+        self.n_robots = config.n_robots
+        self.shape = (self.n_trials, self.n_robots)
+        self._t = np.arange(self.n_trials)[:, None]
+        self.rid = None  # (T, N) robot id in each slot; None: slot k holds robot k
+        # (T, O) layout index of each kernel object (spatial worlds number objects in bin
+        # order); None: kernel object k is the layout's object k.
+        self.object_order = None
+
+    def get(self, name: str) -> np.ndarray:
+        block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]
+        if self.rid is None:
+            return block.copy()
+        out = np.empty_like(block)
+        out[self._t, self.rid] = block
+        return out
+
+    def set(self, name: str, values) -> None:
+        f = getattr(self.world, name)
+        full = f.to_numpy()
+        block = full[: self.n_trials, : self.n_robots]
+        values = np.broadcast_to(np.asarray(values, dtype=full.dtype), block.shape)
+        block[...] = values if self.rid is None else values[self._t, self.rid]
+        f.from_numpy(full)
+
+    def take_events(self, trials: np.ndarray | None = None) -> np.ndarray:
+        """(T, N) int32: the `kernels.codes.EV_*` bits each robot raised since they were
+        last taken (or the start); clears them, only in `trials` (bool (T,)) if given."""
+        events = self.get("events")
+        keep = np.zeros(self.n_trials, dtype=bool) if trials is None else ~trials
+        self.set("events", np.where(keep[:, None], events, 0))
+        return events
+
+    def reorder(self, cell_m: float) -> None:
+        """Sort each trial's robots into cell order in memory (identity kept in `rid`)."""
+        pos = self.world.pos.to_numpy()[: self.n_trials, : self.n_robots]
+        key = np.floor(pos[..., 0] / cell_m) * 1e6 + np.floor(pos[..., 1] / cell_m)
+        perm = np.argsort(key, axis=1, kind="stable")
+        for f in self.world.robot_fields:
+            full = f.to_numpy()
+            full[: self.n_trials, : self.n_robots] = full[: self.n_trials, : self.n_robots][
+                self._t, perm
+            ]
+            f.from_numpy(full)
+        self.rid = self.world.rid.to_numpy()[: self.n_trials, : self.n_robots].copy()
+
+    def get_trial(self, name: str) -> np.ndarray:
+        return getattr(self.world, name).to_numpy()[: self.n_trials].copy()
+
+    def get_objects(self, name: str) -> np.ndarray:
+        """(T, O) copy of a per-object field (taken_by, pick_step, drop_step) in each
+        layout's object order, whatever order the kernels number objects in."""
+        block = getattr(self.world, name).to_numpy()[: self.n_trials]
+        if self.object_order is None:
+            return block.copy()
+        out = np.empty_like(block)
+        out[self._t, self.object_order] = block
+        return out
+
+    def set_trial(self, name: str, values) -> None:
+        f = getattr(self.world, name)
+        full = f.to_numpy()
+        full[: self.n_trials] = values
+        f.from_numpy(full)

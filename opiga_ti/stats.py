@@ -1,0 +1,121 @@
+"""Statistics on a run's trials tables: the metrics, their values per trial (a trial that
+never delivered half of its objects counts at its duration), Welch and Student t-tests,
+and the paper's Tables 2-4 rebuilt (per learning time: mean, standard deviation and a
+two-sample t-test against the best one)."""
+
+from __future__ import annotations
+
+import math
+import warnings
+
+import numpy as np
+import pandas as pd
+from scipy import stats
+
+METRICS = {"collected": 1, "time_to_half_s": -1}  # +1: higher is better, -1: lower is better
+
+
+METRIC_TITLES = {"collected": "objects collected", "time_to_half_s": "time to half (s)"}
+
+
+ALPHA = 0.05
+
+# Paper Tables 2-4, transcribed: learning time (s), mean, stdev, p-value (NaN: the "-" best row).
+
+
+LEARNING_COLUMNS = ["learning_time_s", "n", "mean", "std", "p_value", "best", "mean_time_to_half_s"]
+
+
+def metric_values(df: pd.DataFrame, metric: str) -> np.ndarray:
+    """One float per trial; ``time_to_half_s`` NaN (never reached) is set to ``duration_s``."""
+    v = df[metric].to_numpy(dtype=float)
+    if metric == "time_to_half_s":
+        v = np.where(np.isnan(v), df["duration_s"].to_numpy(dtype=float), v)
+    return v
+
+
+def ttest_p(a, b) -> tuple[float, str | None]:
+    """Two-sample t-test (equal variances, as the paper's) p-value and a note when it is special.
+
+    Returns:
+        ``(p, note)``: ``p = 1.0`` with a note when both samples are constant and equal (scipy
+        gives NaN), NaN with a note when a sample has fewer than two values.
+    """
+    a = np.asarray(a, dtype=float)
+    b = np.asarray(b, dtype=float)
+    if a.size < 2 or b.size < 2:
+        return math.nan, "fewer than 2 trials: no t-test"
+    if np.ptp(a) == 0 and np.ptp(b) == 0 and a[0] == b[0]:
+        return 1.0, "both samples constant and equal: p set to 1"
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        p = float(stats.ttest_ind(a, b, equal_var=True).pvalue)
+    return p, None if math.isfinite(p) else "t-test undefined"
+
+
+def learning_time_table(trials_df: pd.DataFrame, env: str) -> pd.DataFrame:
+    """Paper Table 2/3/4 for one environment from OPI-GA learning-time trials.
+
+    Args:
+        trials_df: trials table with columns ``env``, ``learning_time_s``, ``collected``,
+            ``time_to_half_s``, ``duration_s`` (and ``algorithm``; only ``opiga`` rows are used).
+        env: ``rn``, ``pl`` or ``urban``.
+
+    Returns:
+        One row per learning time, ascending, columns ``LEARNING_COLUMNS``: ``n`` trials, ``mean``
+        and ``std`` (ddof=1) of ``collected``, ``p_value`` of :func:`ttest_p` against the best
+        learning time (highest mean, ties to the smaller time; its own ``p_value`` is NaN and
+        ``best`` True) and ``mean_time_to_half_s``. ``attrs["notes"]`` lists special p-values.
+    """
+    d = trials_df[trials_df["env"] == env]
+    if "algorithm" in d:
+        d = d[d["algorithm"] == "opiga"]
+    rows = []
+    for lt, g in d.groupby("learning_time_s", sort=True):
+        v = g["collected"].to_numpy(dtype=float)
+        rows.append(
+            {
+                "learning_time_s": float(lt),
+                "n": len(v),
+                "mean": v.mean(),
+                "std": v.std(ddof=1) if len(v) > 1 else math.nan,
+                "mean_time_to_half_s": metric_values(g, "time_to_half_s").mean(),
+                "values": v,
+            }
+        )
+    table = pd.DataFrame(rows, columns=[*LEARNING_COLUMNS, "values"])
+    table.attrs["notes"] = []
+    if table.empty:
+        return table[LEARNING_COLUMNS]
+    order = sorted(range(len(table)), key=lambda i: (-round(table["mean"][i], 12), i))
+    best = order[0]
+    table["best"] = [i == best for i in range(len(table))]
+    p_values = []
+    for i in range(len(table)):
+        if i == best:
+            p_values.append(math.nan)
+            continue
+        p, note = ttest_p(table["values"][i], table["values"][best])
+        p_values.append(p)
+        if note:
+            table.attrs["notes"].append(f"{table['learning_time_s'][i]:g} s: {note}")
+    table["p_value"] = p_values
+    notes = table.attrs["notes"]
+    table = table[LEARNING_COLUMNS].astype({"n": int, "best": bool})
+    table.attrs["notes"] = notes
+    return table
+
+
+def diff_ci(a, b, level: float = 0.95) -> tuple[float, float, float]:
+    """mean(a) - mean(b) and its Welch t-interval (NaN bounds with under 2 trials a side;
+    the point itself when neither sample varies)."""
+    a, b = np.asarray(a, float), np.asarray(b, float)
+    diff = float(a.mean() - b.mean())
+    if a.size < 2 or b.size < 2:
+        return diff, math.nan, math.nan
+    if np.ptp(a) == 0 and np.ptp(b) == 0:
+        return diff, diff, diff
+    with warnings.catch_warnings():  # one constant sample: scipy warns, the interval holds
+        warnings.simplefilter("ignore", RuntimeWarning)
+        ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(level)
+    return diff, float(ci.low), float(ci.high)
