@@ -24,9 +24,10 @@ same trial seeds at every rate (common random numbers).
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
-from . import controllers, environments
+from . import controllers, environments, paper
 from .config import SimConfig
 from .errors import ConfigError
 from .values import Seed, Strict
@@ -133,17 +134,6 @@ PRESETS = ("paper", "quick")
 # The regime each preset runs in unless --regime says otherwise (opiga_ti.regimes): the
 # paper preset reproduces the paper's regime; the quick preset is a smoke test of the model.
 PRESET_REGIME = {"paper": "paper", "quick": "ideal"}
-PAPER_EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
-EXPERIMENTS = (*PAPER_EXPERIMENTS, "scaling", "sensitivity")
-_DESCRIPTIONS = {
-    "learning-time": ("Tables 2-4", "OPI-GA learning-time sweep per environment"),
-    "comparison": ("Figs. 3-5", "all algorithms x environments x populations"),
-    "generalization": ("Figs. 6-8", "seed-11 layout, then seed 15 from its end states"),
-    "behaviour": ("Figs. 2, 9, 10", "OPI-GA generation logs, Urban, 15 and 10 robots"),
-    "encounters": ("Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena"),
-    "scaling": ("beyond paper", "15 to 150 000 robots at the paper's densities"),
-    "sensitivity": ("beyond paper", "comparison grid at recognition rates from always down"),
-}
 
 
 def scaled_layout(spec, k: float):
@@ -195,112 +185,233 @@ def preset(name: str) -> tuple[SimConfig, SweepConfig]:
     raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
 
 
+@dataclass(frozen=True)
+class Grid:
+    """What every experiment's grid may use: the base config, the grid sizes, and the
+    learning time of each environment in `sweep.envs`."""
+
+    base: SimConfig
+    sweep: SweepConfig
+    learning_s: dict
+
+    def learning(self, env: str) -> float:
+        return self.learning_s.get(env) or (
+            self.base.opiga.learning_time_s or environments.get(env).learning_time_s
+        )
+
+    def cell(self, name, alg, env, n, trials, **kw) -> Cell:
+        """A cell at the base's layout seed and arena side, unless `kw` says otherwise."""
+        args = {"env_seed": self.base.env_seed, "arena_side_m": self.base.layout.side_m}
+        args.update(kw)
+        lt = args.pop("learning_time_s", None) or self.learning(env)
+        return Cell(name, alg, env, n, float(lt), n_trials=trials, **args)
+
+    def comparison_grid(self):
+        """Every algorithm x population x environment."""
+        s = self.sweep
+        return [(a, n, e) for a in s.algorithms for n in s.comparison_populations for e in s.envs]
+
+
+@dataclass(frozen=True)
+class ExperimentSpec:
+    """One experiment: its grid, its figures and the paper's claims it tests.
+
+    Attributes:
+        name: the name `--experiment` takes; its folder in a run.
+        paper: what of the paper it reproduces ("Tables 2-4"), or "beyond paper".
+        description: one line for `--list`.
+        cells: ``cells(grid: Grid) -> list[Cell]``.
+        figures: ``(file name, "module:function")`` pairs; the function takes the run's
+            `RunData` (and the environment, for a file name "per env") and returns
+            (Figure, caption). Functions are imported only when figures are drawn.
+        claims: ``(claim, check)`` pairs; ``check(tables, metric)`` returns (verdict,
+            evidence) or raises `opiga_ti.paper.MissingData`.
+        default: run when no `--experiment` is named (the paper's five).
+    """
+
+    name: str
+    paper: str
+    description: str
+    cells: Callable
+    figures: tuple = ()
+    claims: tuple = ()
+    default: bool = True
+
+
+REGISTRY: dict[str, ExperimentSpec] = {}
+
+
+def register_experiment(spec: ExperimentSpec) -> ExperimentSpec:
+    if REGISTRY.get(spec.name, spec) is not spec:
+        raise ConfigError(f"an experiment named {spec.name!r} is already registered")
+    REGISTRY[spec.name] = spec
+    return spec
+
+
+def experiment_names() -> tuple[str, ...]:
+    return tuple(REGISTRY)
+
+
+def default_experiments() -> tuple[str, ...]:
+    return tuple(n for n, spec in REGISTRY.items() if spec.default)
+
+
+def all_claims() -> list:
+    """Every registered experiment's claims, in registry order."""
+    return [claim for spec in REGISTRY.values() for claim in spec.claims]
+
+
 def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
     """The cells of one named experiment."""
-    if name not in EXPERIMENTS:
-        raise ConfigError(f"unknown experiment {name!r}; see --list ({', '.join(EXPERIMENTS)})")
-    side = base.layout.side_m
-    seed = base.env_seed
-    lt = {
+    if name not in REGISTRY:
+        raise ConfigError(f"unknown experiment {name!r}; see --list ({', '.join(REGISTRY)})")
+    spec = REGISTRY[name]
+    learning = {
         env: base.opiga.learning_time_s or environments.get(env).learning_time_s
         for env in sweep.envs
     }
-    cells = []
-    # The comparison grid: every algorithm x population x environment.
-    grid = [
-        (alg, n, env)
-        for alg in sweep.algorithms
-        for n in sweep.comparison_populations
-        for env in sweep.envs
+    cells = spec.cells(Grid(base, sweep, learning))
+    return Experiment(name, spec.paper, spec.description, tuple(cells))
+
+
+# ---------------------------------------------------------------- the experiments
+def _learning_time_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    return [
+        g.cell(
+            "learning-time",
+            "opiga",
+            env,
+            s.learning_population,
+            s.learning_trials,
+            learning_time_s=float(t),
+        )  # fmt: skip
+        for env in s.envs
+        for t in s.learning_times_s
     ]
-    if name == "learning-time":
-        for env in sweep.envs:
-            for t in sweep.learning_times_s:
+
+
+def _comparison_cells(g: Grid) -> list[Cell]:
+    trials = g.sweep.comparison_trials
+    return [g.cell("comparison", a, e, n, trials) for a, n, e in g.comparison_grid()]
+
+
+def _generalization_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    first, second = s.generalization_seeds
+    n, trials = s.generalization_population, s.generalization_trials
+    return [
+        g.cell(
+            "generalization",
+            alg,
+            env,
+            n,
+            trials,
+            env_seed=seed,
+            phase=f"seed{seed}",
+            start_from_phase=f"seed{first}" if k else None,
+        )  # fmt: skip
+        for alg in s.algorithms
+        for env in s.envs
+        for k, seed in enumerate((first, second))
+    ]
+
+
+def _behaviour_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    return [g.cell("behaviour", "opiga", "urban", n, s.behaviour_trials)
+            for n in s.behaviour_populations]  # fmt: skip
+
+
+def _encounter_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    return [
+        g.cell(
+            "encounters",
+            "opiga",
+            "rn",
+            s.encounter_population,
+            s.encounter_trials,
+            arena_side_m=s.encounter_arena_side_m,
+        )  # fmt: skip
+    ]
+
+
+def _scaling_cells(g: Grid) -> list[Cell]:
+    s, side = g.sweep, g.base.layout.side_m
+    cells = []
+    for alg in s.scaling_algorithms:
+        for n in s.scaling_populations:
+            k = (n / 15) ** 0.5  # side x k keeps 15 robots and 20 objects per 4 m^2
+            for env in s.scaling_envs:
                 cells.append(
-                    Cell(
-                        name,
-                        "opiga",
+                    g.cell(
+                        "scaling",
+                        alg,
                         env,
-                        sweep.learning_population,
-                        float(t),
-                        seed,
-                        side,
-                        sweep.learning_trials,
-                    )
+                        n,
+                        s.scaling_trials,
+                        arena_side_m=side * k,
+                        layout_scale=k,
+                        duration_s=s.scaling_duration_s,
+                    )  # fmt: skip
                 )
-    elif name == "comparison":
-        for alg, n, env in grid:
-            cells.append(Cell(name, alg, env, n, lt[env], seed, side, sweep.comparison_trials))
-    elif name == "generalization":
-        first, second = sweep.generalization_seeds
-        for alg in sweep.algorithms:
-            for env in sweep.envs:
-                for k, s in enumerate((first, second)):
-                    cells.append(
-                        Cell(
-                            name,
-                            alg,
-                            env,
-                            sweep.generalization_population,
-                            lt[env],
-                            s,
-                            side,
-                            sweep.generalization_trials,
-                            phase=f"seed{s}",
-                            start_from_phase=f"seed{first}" if k else None,
-                        )
-                    )
-    elif name == "behaviour":
-        for n in sweep.behaviour_populations:
-            cells.append(
-                Cell(
-                    name,
-                    "opiga",
-                    "urban",
-                    n,
-                    lt.get("urban", environments.get("urban").learning_time_s),
-                    seed,
-                    side,
-                    sweep.behaviour_trials,
-                )
-            )
-    elif name == "encounters":
-        cells.append(
-            Cell(
-                name,
-                "opiga",
-                "rn",
-                sweep.encounter_population,
-                lt.get("rn", environments.get("rn").learning_time_s),
-                seed,
-                sweep.encounter_arena_side_m,
-                sweep.encounter_trials,
-            )
-        )
-    elif name == "scaling":
-        for alg in sweep.scaling_algorithms:
-            for n in sweep.scaling_populations:
-                k = (n / 15) ** 0.5  # side x k keeps 15 robots and 20 objects per 4 m^2
-                for env in sweep.scaling_envs:
-                    cells.append(
-                        Cell(
-                            name,
-                            alg,
-                            env,
-                            n,
-                            lt[env] if env in lt else environments.get(env).learning_time_s,
-                            seed,
-                            side * k,
-                            sweep.scaling_trials,
-                            layout_scale=k,
-                            duration_s=sweep.scaling_duration_s,
-                        )
-                    )
-    elif name == "sensitivity":
-        for rate in sensitivity_rates(base.robot.recognition_per_s, sweep.sensitivity_steps):
-            for alg, n, env in grid:
-                trials = sweep.sensitivity_trials
-                cell = Cell(name, alg, env, n, lt[env], seed, side, trials, recognition_per_s=rate)
-                cells.append(cell)
-    paper, description = _DESCRIPTIONS[name]
-    return Experiment(name, paper, description, tuple(cells))
+    return cells
+
+
+def _sensitivity_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    return [
+        g.cell("sensitivity", a, e, n, s.sensitivity_trials, recognition_per_s=rate)
+        for rate in sensitivity_rates(g.base.robot.recognition_per_s, s.sensitivity_steps)
+        for a, n, e in g.comparison_grid()
+    ]
+
+
+_PF = "opiga_ti.paper_figures"
+_GROWTH = "opiga_ti.figures"
+for _spec in (
+    ExperimentSpec(
+        "learning-time", "Tables 2-4", "OPI-GA learning-time sweep per environment",
+        _learning_time_cells,
+        figures=(("fig_t2-4_learning_time.png", f"{_PF}:fig_learning"),),
+        claims=tuple((f"{t} learning time: {s:g} s has the best mean", paper.learning_claim(e))
+                     for e, t, s in (("rn", "RN", 20), ("pl", "PL", 30), ("urban", "Urban", 50))),
+    ),
+    ExperimentSpec(
+        "comparison", "Figs. 3-5", "all algorithms x environments x populations",
+        _comparison_cells,
+        figures=(("per env", f"{_PF}:fig_comparison"),),
+        claims=paper.COMPARISON_CLAIMS,
+    ),
+    ExperimentSpec(
+        "generalization", "Figs. 6-8", "seed-11 layout, then seed 15 from its end states",
+        _generalization_cells,
+        figures=(("per env", f"{_PF}:fig_generalization"),),
+        claims=paper.GENERALIZATION_CLAIMS,
+    ),
+    ExperimentSpec(
+        "behaviour", "Figs. 2, 9, 10", "OPI-GA generation logs, Urban, 15 and 10 robots",
+        _behaviour_cells,
+        figures=(("fig02_genes.png", f"{_PF}:fig_genes"),
+                 ("fig09_behaviour.png", f"{_PF}:fig_behaviour"),
+                 ("fig10_encounters_paths.png", f"{_PF}:fig_paths")),
+    ),
+    ExperimentSpec(
+        "encounters", "Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena",
+        _encounter_cells,
+        figures=(("fig11_encounters_good.png", f"{_PF}:fig_encounter_stats"),
+                 ("fig12_collections_good.png", f"{_PF}:fig_collections"),
+                 ("fig13_good_bad.png", f"{_PF}:fig_good_bad")),
+    ),
+    ExperimentSpec(
+        "scaling", "beyond paper", "15 to 150 000 robots at the paper's densities",
+        _scaling_cells, figures=(("fig_scaling.png", f"{_GROWTH}:fig_scaling"),), default=False,
+    ),
+    ExperimentSpec(
+        "sensitivity", "beyond paper", "comparison grid at recognition rates from always down",
+        _sensitivity_cells, figures=(("fig_sensitivity.png", f"{_GROWTH}:fig_sensitivity"),),
+        default=False,
+    ),
+):  # fmt: skip
+    register_experiment(_spec)

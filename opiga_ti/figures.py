@@ -10,6 +10,7 @@ opiga_ti.paper_figures; here are the beyond-the-paper ones and the build.
 from __future__ import annotations
 
 import argparse
+import importlib
 import sys
 
 import numpy as np
@@ -17,57 +18,53 @@ import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
-from . import environments
+from . import environments, experiments
 from .cli import fail, run_cli
 from .controllers import title
 from .environments import title as env_title
 from .paper import MissingData, agreement, sensitivity_effects
 from .paper_figures import (
     env_figure,
-    fig_behaviour,
-    fig_collections,
-    fig_comparison,
-    fig_encounter_stats,
-    fig_generalization,
-    fig_genes,
-    fig_good_bad,
     fig_layouts,
-    fig_learning,
-    fig_paths,
     products,
 )
 from .plots import Skip, new_figure, save_png
 from .report import learning_markdown, render_report
-from .runs import RunData, checked_trials, load_run
+from .runs import RunData, load_run
 from .stats import learning_time_table
 
-FIGURES = [
-    ("fig_t2-4_learning_time.png", "learning-time", fig_learning),
-    ("fig02_genes.png", "behaviour", fig_genes),
-    ("comparison", "comparison", fig_comparison, "per env"),
-    ("generalization", "generalization", fig_generalization, "per env"),
-    ("fig09_behaviour.png", "behaviour", fig_behaviour),
-    ("fig10_encounters_paths.png", "behaviour", fig_paths),
-    ("fig11_encounters_good.png", "encounters", fig_encounter_stats),
-    ("fig12_collections_good.png", "encounters", fig_collections),
-    ("fig13_good_bad.png", "encounters", fig_good_bad),
-]
+
+def _resolve(target: str):
+    module, function = target.split(":")
+    return getattr(importlib.import_module(module), function)
 
 
 def _figure_list(data: RunData):
-    """FIGURES with the per-environment ones expanded over the environments run."""
-    for name, exp, fn, *args in FIGURES:
-        if args == ["per env"]:
-            ran = list(data.trials[exp]["env"].unique()) if exp in data.trials else []
-            known = [e for e in environments.names() if e in ran]
-            for env in known + [e for e in ran if e not in known]:
-                yield env_figure(exp, env)[0], exp, fn, env
-        else:
-            yield (name, exp, fn, *args)
+    """(file name, experiment, function, *args) of every figure the registered
+    experiments declare, the per-environment ones expanded over the environments run."""
+    for exp, spec in experiments.REGISTRY.items():
+        for name, target in spec.figures:
+            fn = _resolve(target)
+            if name == "per env":
+                ran = list(data.trials[exp]["env"].unique()) if exp in data.trials else []
+                known = [e for e in environments.names() if e in ran]
+                for env in known + [e for e in ran if e not in known]:
+                    yield env_figure(exp, env)[0], exp, fn, env
+            else:
+                yield name, exp, fn
 
 
-def fig_scaling(trials: pd.DataFrame):
+def fig_scaling(data: RunData):
     """Per-robot outcomes and throughput against population (the `scaling` experiment)."""
+    trials = data.trials["scaling"]
+    timing = data.root / "scaling" / "timing.parquet"
+    if timing.is_file():
+        speed = (
+            pd.read_parquet(timing)
+            .groupby(["algorithm", "population"])["throughput_robot_steps_per_s"]
+            .mean()
+        )
+        trials = trials.join(speed, on=["algorithm", "population"])
     fig = new_figure(11.0, 7.5)
     axes = fig.subplots(2, 2)
     t = trials.assign(
@@ -109,8 +106,12 @@ def fig_scaling(trials: pd.DataFrame):
     return fig, caption
 
 
-def fig_sensitivity(effects: pd.DataFrame):
+def fig_sensitivity(data: RunData):
     """Each comparison claim's effect (95 % interval) against the recognition rate."""
+    try:
+        effects = sensitivity_effects(data.trials["sensitivity"])
+    except MissingData as e:
+        raise Skip(str(e)) from None
     claims = list(dict.fromkeys(effects["claim"]))
     fig = Figure(figsize=(3.0 * len(claims), 3.4), constrained_layout=True)
     FigureCanvasAgg(fig)
@@ -187,39 +188,24 @@ def build_all(run_dir) -> dict:
         save_png(fig, out / name)
         written.append(out / name)
         captions.append((f"figures/{name}", caption))
-    trials = checked_trials(data.root, "scaling")
-    if trials is not None:
-        timing = data.root / "scaling" / "timing.parquet"
-        if timing.is_file():
-            speed = (
-                pd.read_parquet(timing)
-                .groupby(["algorithm", "population"])["throughput_robot_steps_per_s"]
-                .mean()
-            )
-            trials = trials.join(speed, on=["algorithm", "population"])
-        fig, caption = fig_scaling(trials)
-        save_png(fig, out / "fig_scaling.png")
-        written.append(out / "fig_scaling.png")
-        captions.append(("figures/fig_scaling.png", caption))
     sensitivity = None
-    trials = checked_trials(data.root, "sensitivity")
-    if trials is not None:
+    if "sensitivity" in data.trials:
         try:
-            sensitivity = sensitivity_effects(trials)
-        except MissingData as e:
-            skipped["fig_sensitivity.png"] = str(e)
+            sensitivity = sensitivity_effects(data.trials["sensitivity"])
+        except MissingData:
+            pass  # the figure's skip says why
         else:
             sensitivity.to_csv(out / "tables" / "sensitivity.csv", index=False)
-            fig, caption = fig_sensitivity(sensitivity)
-            save_png(fig, out / "fig_sensitivity.png")
-            written += [out / "fig_sensitivity.png", out / "tables" / "sensitivity.csv"]
-            captions.append(("figures/fig_sensitivity.png", caption))
-    agree = agreement(data.trials)
+            written.append(out / "tables" / "sensitivity.csv")
+    agree = agreement(data.trials, experiments.all_claims())
     agree.to_csv(out / "tables" / "agreement.csv", index=False)
     written.append(out / "tables" / "agreement.csv")
     report = data.root / "report.md"
+    paper = {k for k, spec in experiments.REGISTRY.items() if spec.default}
+    manifests = {k: v for k, v in data.manifests.items() if k in paper}
+    tables = {k: v for k, v in data.trials.items() if k in paper}
     text = render_report(
-        data.root, data.manifests, data.trials, captions, learning, agree, skipped, sensitivity
+        data.root, manifests, tables, captions, learning, agree, skipped, sensitivity
     )
     report.write_text(text)
     return {"written": [str(p) for p in written], "skipped": skipped, "report": str(report)}

@@ -1,7 +1,8 @@
 """The paper's own numbers and findings, transcribed, and the checks of ours against them.
 
 - `PAPER_TABLES`: its Tables 2-4 (mean, standard deviation, p-value per learning time);
-- `CLAIMS` and `agreement`: its qualitative findings (sections 3.3, 4.2, 4.3) checked
+- `COMPARISON_CLAIMS`, `GENERALIZATION_CLAIMS`, `learning_claim` and `agreement`: its
+  qualitative findings (sections 3.3, 4.2, 4.3) checked
   on ``collected`` (the paper's metric) and on ``time_to_half_s`` (lower is better);
 - `claim_effects` and `sensitivity_effects`: each comparison claim's effect with its 95 %
   interval, and how it moves with the recognition rate.
@@ -242,7 +243,7 @@ def _claim_all_improve(tables, metric):
     return (DISAGREES if worse else AGREES), ev
 
 
-def _learning_claim(env):
+def learning_claim(env):
     def claim(tables, metric):
         d = _select(tables, "learning-time", env=env)
         table = learning_time_table(d, env)
@@ -269,21 +270,20 @@ def _learning_claim(env):
     return claim
 
 
-CLAIMS = [
+COMPARISON_CLAIMS = (
     ("RN: OPI-GA is the worst algorithm at population 5", _claim_opiga_worst_rn5),
     ("RN: OPI-GA improves with population (5 -> 15)", _claim_opiga_grows_rn),
     ("RN: Levy is the best algorithm", _claim_levy_best_rn),
     ("PL: OPI-GA is close to LAS (no significant difference)", _claim_opiga_like_las_pl),
     ("Urban: OPI-GA is the best algorithm at population 15", _claim_opiga_best_urban15),
+)
+GENERALIZATION_CLAIMS = (
     ("Generalization (RN): LAS improves the most from seed 11 to 15", _claim_las_improves_most),
-    ("RN learning time: 20 s has the best mean", _learning_claim("rn")),
-    ("PL learning time: 30 s has the best mean", _learning_claim("pl")),
-    ("Urban learning time: 50 s has the best mean", _learning_claim("urban")),
     ("Generalization (RN): every algorithm improves from seed 11 to 15", _claim_all_improve),
-]
+)
 
 
-def agreement(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
+def agreement(tables: dict[str, pd.DataFrame], claims) -> pd.DataFrame:
     """Verdict on each of the paper's findings, per metric.
 
     Verdicts follow the direction of the means (for "best"/"worst" the algorithm must be strictly
@@ -292,13 +292,15 @@ def agreement(tables: dict[str, pd.DataFrame]) -> pd.DataFrame:
 
     Args:
         tables: experiment name -> its trials table (missing experiments may be left out).
+        claims: ``(claim, check)`` pairs, as the experiments declare them
+            (`opiga_ti.experiments.all_claims`).
 
     Returns:
         DataFrame with columns ``claim``, ``metric``, ``verdict`` (``agrees``, ``disagrees`` or
         ``not tested (missing data)``) and ``evidence``; one row per claim and metric.
     """
     rows = []
-    for claim, check in CLAIMS:
+    for claim, check in claims:
         for metric in METRICS:
             try:
                 verdict, evidence = check(tables, metric)
@@ -319,7 +321,7 @@ def _vs_extreme(d, target, metric, want_best: bool) -> tuple[np.ndarray, np.ndar
 
 
 def claim_effects(comparison: pd.DataFrame, metric: str = "collected") -> pd.DataFrame:
-    """The size of each comparison-grid claim (the first five of `CLAIMS`) as a difference
+    """The size of each comparison-grid claim (`COMPARISON_CLAIMS`) as a difference
     of means with its 95 % Welch interval, and whether the interval supports it.
 
     Effects, in `metric` units: OPI-GA minus the worst other (RN, 5 robots; holds when
@@ -345,7 +347,11 @@ def claim_effects(comparison: pd.DataFrame, metric: str = "collected") -> pd.Dat
         else:
             lo_s, hi_s = sorted((want * sign * lo, want * sign * hi))
             holds = "holds" if lo_s > 0 else "fails" if hi_s < 0 else "inconclusive"
-        rows.append(dict(claim=CLAIMS[k][0], effect=effect, lo=lo, hi=hi, rival=rival, holds=holds))
+        rows.append(
+            dict(
+                claim=COMPARISON_CLAIMS[k][0], effect=effect, lo=lo, hi=hi, rival=rival, holds=holds
+            )
+        )
 
     try:
         add(0, *_vs_extreme(rn[rn.population == 5], "opiga", metric, False), -1)

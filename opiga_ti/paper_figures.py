@@ -418,14 +418,10 @@ def env_figure(kind: str, env: str) -> tuple[str, str]:
 
 
 def products(name: str, envs=environments.PAPER) -> list[str]:
-    """What experiment `name` draws (for the envs it ran in)."""
-    fixed = {
-        "learning-time": ["fig_t2-4_learning_time.png", "tables/learning_time_*.csv"],
-        "behaviour": ["fig02_genes.png", "fig09_behaviour.png", "fig10_encounters_paths.png"],
-        "encounters": [
-            "fig11_encounters_good.png",
-            "fig12_collections_good.png",
-            "fig13_good_bad.png",
-        ],
-    }
-    return fixed.get(name) or [env_figure(name, e)[0] for e in envs]
+    """The figures experiment `name` declares (per-environment ones for `envs`)."""
+    from .experiments import REGISTRY
+
+    out = []
+    for file, _ in REGISTRY[name].figures:
+        out += [env_figure(name, e)[0] for e in envs] if file == "per env" else [file]
+    return out + (["tables/learning_time_*.csv"] if name == "learning-time" else [])

@@ -15,7 +15,8 @@ from scipy import stats
 from . import environments
 from .controllers import names, title
 from .environments import title as env_title
-from .paper import CLAIMS, PAPER_TABLES, fmt_p
+from .experiments import all_claims
+from .paper import PAPER_TABLES, fmt_p
 from .stats import ALPHA, METRICS, metric_values
 
 EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
@@ -56,7 +57,7 @@ def sensitivity_markdown(effects: pd.DataFrame) -> str:
     )
     wide = cell.pivot(index="claim", columns="recognition_per_s", values="text")
     wide = wide[sorted(wide.columns, reverse=True)]
-    wide = wide.reindex([c for c, _ in CLAIMS if c in wide.index])
+    wide = wide.reindex([c for c, _ in all_claims() if c in wide.index])
     wide.columns = [f"{c:.3g} /s" for c in wide.columns]
     return md_table(wide.reset_index())
 
@@ -253,7 +254,7 @@ def render_report(
         "(lower is better).\n"
     )
     wide = agree.pivot(index="claim", columns="metric", values="verdict")
-    wide = wide.reindex([c for c, _ in CLAIMS])[list(METRICS)].reset_index()
+    wide = wide.reindex([c for c, _ in all_claims()])[list(METRICS)].reset_index()
     wide.columns = ["claim", "verdict on collected", "verdict on time_to_half_s"]
     out.append(md_table(wide) + "\n")
     out.append("### Evidence\n")

@@ -16,7 +16,7 @@ import pandas as pd
 
 from . import environments
 from .errors import ConfigError
-from .experiments import PAPER_EXPERIMENTS as EXPERIMENTS
+from .experiments import REGISTRY as EXPERIMENTS
 from .layouts import Layout
 
 
@@ -108,20 +108,22 @@ class RunData:
 
 
 def load_run(run_dir) -> RunData:
-    """Read every experiment of ``run_dir``; raise ConfigError if it holds none at all."""
+    """Read every registered experiment of ``run_dir``; raise ConfigError if it holds none.
+    A default experiment (the paper's five) that is absent or incomplete is `missing`."""
     root = Path(run_dir)
     if not root.is_dir():
         what = "is not a folder" if root.exists() else "does not exist"
         raise ConfigError(f"run directory {root} {what}")
-    if not any((root / name).is_dir() for name in (*EXPERIMENTS, "scaling", "sensitivity")):
+    if not any((root / name).is_dir() for name in EXPERIMENTS):
         raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
     data = RunData(root)
-    for name in EXPERIMENTS:
+    for name, spec in EXPERIMENTS.items():
         manifest, tables, reason = read_experiment(root / name)
         if manifest is not None:
             data.manifests[name] = manifest
         if tables is None:
-            data.missing[name] = reason
+            if spec.default or (root / name).is_dir():  # one not asked for is not missing
+                data.missing[name] = reason
         else:
             data.trials[name] = tables["trials"]
             if "generations" in tables:
@@ -181,9 +183,3 @@ def read_experiment(folder: Path, wanted=("trials", "generations")):
                 "the run is damaged; rerun the sweep"
             )
     return manifest, tables, None
-
-
-def checked_trials(root: Path, name: str) -> pd.DataFrame | None:
-    """A beyond-the-paper experiment's trials table, if complete and of the manifest's size."""
-    _, tables, _ = read_experiment(root / name, wanted=("trials",))
-    return None if tables is None else tables["trials"]

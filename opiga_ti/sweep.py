@@ -39,12 +39,12 @@ from .cli import (
 from .config import SimConfig, merge, to_dict
 from .errors import ConfigError
 from .experiments import (
-    EXPERIMENTS,
-    PAPER_EXPERIMENTS,
     PRESET_REGIME,
     PRESETS,
     SweepConfig,
     build,
+    default_experiments,
+    experiment_names,
     preset,
 )
 from .regimes import REGIMES, check_regime, in_regime, load_profile
@@ -223,7 +223,7 @@ def main(argv=None) -> int:
     profile = load_profile(args.profile) if regime == "paper" else None
     base = in_regime(base, regime, args.profile)
     if args.list:
-        for name in EXPERIMENTS:
+        for name in experiment_names():
             try:
                 exp = build(name, base, sweep)
             except ConfigError as exc:  # an experiment this regime cannot run
@@ -240,10 +240,10 @@ def main(argv=None) -> int:
         fail(f"--trials must be positive, got {args.trials}")
     if args.trace_every < 0:
         fail(f"--trace-every must be >= 0, got {args.trace_every}")
-    names = args.experiment or list(PAPER_EXPERIMENTS)
+    names = args.experiment or list(default_experiments())
     for name in names:
-        if name not in EXPERIMENTS:
-            fail(f"unknown experiment {name!r}; choose from {', '.join(EXPERIMENTS)}")
+        if name not in experiment_names():
+            fail(f"unknown experiment {name!r}; choose from {', '.join(experiment_names())}")
     if args.config:  # after the regime: a config file can still set any knob
         base, sweep = load_config_file(args.config, base, sweep)
     # A flag given on the command line wins over the config file; one not given leaves it.

@@ -11,6 +11,7 @@ from scipy import stats
 
 from opiga_ti.cli import run_cli
 from opiga_ti.environments import generate_layout
+from opiga_ti.experiments import all_claims
 from opiga_ti.figures import build_all, main
 from opiga_ti.paper import AGREES, DISAGREES, NOT_TESTED, agreement
 from opiga_ti.stats import learning_time_table
@@ -277,7 +278,7 @@ def _comparison(means, pops=(5, 10, 15), t_half=None, n=6):
 
 
 def _verdict(tables, claim_start, metric="collected"):
-    a = agreement(tables)
+    a = agreement(tables, all_claims())
     row = a[a["claim"].str.startswith(claim_start) & (a["metric"] == metric)]
     assert len(row) == 1
     return row["verdict"].iloc[0], row["evidence"].iloc[0]
@@ -308,7 +309,7 @@ def test_agreement_opiga_worst_at_population_5():
 
 
 def test_agreement_without_data_is_not_tested():
-    a = agreement({})
+    a = agreement({}, all_claims())
     assert len(a) == 20 and set(a["verdict"]) == {NOT_TESTED}
     assert set(a["metric"]) == {"collected", "time_to_half_s"}
 

@@ -14,7 +14,8 @@ from opiga_ti import SimConfig, simulate, sweep
 from opiga_ti.config import merge, to_dict
 from opiga_ti.controllers import REGISTRY, get, names
 from opiga_ti.errors import ConfigError
-from opiga_ti.figures import fig_comparison, load_run
+from opiga_ti.paper_figures import fig_comparison
+from opiga_ti.runs import load_run
 
 from .conftest import EXAMPLES, SPIRAL
 
@@ -119,3 +120,20 @@ def test_a_bad_plugin_is_one_error_line(tmp_path):
         assert out.returncode == 2
         assert out.stderr.strip().splitlines() == [f"error: {out.stderr.strip()[7:]}"]
         assert message in out.stderr
+
+
+def test_an_experiment_registered_from_outside_runs(tmp_path, monkeypatch):
+    """An experiment is one spec: its grid (here the spiral alone in RN), figures, claims."""
+    from opiga_ti import experiments
+
+    def cells(grid):
+        return [grid.cell("spiral-rn", "spiral", "rn", 4, 2, duration_s=5.0)]
+
+    spec = experiments.ExperimentSpec("spiral-rn", "beyond paper", "the spiral in RN", cells)
+    monkeypatch.setitem(experiments.REGISTRY, "spiral-rn", spec)
+    out = tmp_path / "run"
+    args = ["--experiment", "spiral-rn", "--preset", "quick", "--out", str(out), "--no-progress"]
+    assert sweep.main([*args, "--no-figures"]) == 0
+    trials = pd.read_parquet(out / "spiral-rn" / "trials.parquet")
+    assert list(trials.algorithm) == ["spiral", "spiral"] and (trials.duration_s == 5.0).all()
+    assert load_run(out).trials["spiral-rn"].equals(trials)

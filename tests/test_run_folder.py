@@ -14,9 +14,10 @@ from opiga_ti import chunks as chunking
 from opiga_ti import figures, runs, sweep
 from opiga_ti.cli import run_cli
 from opiga_ti.config import SimConfig
-from opiga_ti.experiments import EXPERIMENTS, Cell
+from opiga_ti.experiments import Cell, experiment_names
 from opiga_ti.regimes import in_regime
 
+EXPERIMENTS = experiment_names()
 # Every experiment, small, with a memory budget so tiny that every trial is a chunk of its own.
 SPLIT = """
 duration_s = 8.0

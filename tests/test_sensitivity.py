@@ -12,7 +12,8 @@ from scipy import stats
 from opiga_ti import ConfigError, sweep
 from opiga_ti.cli import run_cli
 from opiga_ti.experiments import sensitivity_rates
-from opiga_ti.paper import CLAIMS, claim_effects
+from opiga_ti.paper import COMPARISON_CLAIMS as CLAIMS
+from opiga_ti.paper import claim_effects
 
 
 def test_rates_run_evenly_in_log_from_always_down_to_the_lowest():
