@@ -44,8 +44,10 @@ def add_plugin_option(parser) -> None:
     )
 
 
-def add_layout_option(parser) -> None:
-    """`--layout` (repeatable): layout files run as environments (`load_layouts`)."""
+def add_extension_options(parser) -> None:
+    """`--plugin` and `--layout FILE.json` (repeatable): a layout file run as an
+    environment named after it (`load_extensions`)."""
+    add_plugin_option(parser)
     parser.add_argument(
         "--layout",
         action="append",
@@ -55,11 +57,13 @@ def add_layout_option(parser) -> None:
     )
 
 
-def load_layouts(paths) -> list[str]:
-    """Register each layout file as an environment; returns their names."""
+def load_extensions(args) -> tuple[list[str], list[str]]:
+    """Import the plugins and register the layout files of `add_extension_options`;
+    returns the plugins as a manifest records them and the layouts' environment names."""
     from .environments import environment_from_file
 
-    return [environment_from_file(path).name for path in paths]
+    layouts = [environment_from_file(path).name for path in args.layout]
+    return load_plugins(args.plugin), layouts
 
 
 def load_plugins(specs) -> list[str]:

@@ -22,17 +22,7 @@ from matplotlib.lines import Line2D
 from matplotlib.patches import Circle, Rectangle
 from tqdm import tqdm
 
-from .cli import (
-    add_arch_option,
-    add_layout_option,
-    add_plugin_option,
-    check_arch,
-    check_output,
-    fail,
-    load_layouts,
-    load_plugins,
-    run_cli,
-)
+from . import cli
 from .config import SimConfig, steps
 from .errors import ConfigError
 from .layouts import Layout
@@ -183,7 +173,7 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(
         prog="python -m opiga_ti.render", description=__doc__.split("\n")[0]
     )
-    p.error = fail  # one-line errors through run_cli, not argparse's usage dump
+    p.error = cli.fail  # one-line errors through run_cli, not argparse's usage dump
     p.add_argument("--env", default="urban", help="rn, pl, urban, or one from --layout")
     p.add_argument("--algorithm", default="opiga", help="a registered algorithm (see --plugin)")
     p.add_argument("--robots", type=int, default=10)
@@ -196,19 +186,17 @@ def main(argv=None) -> int:
     p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
     p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)} (default: paper)")
     p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
-    add_arch_option(p)
-    add_plugin_option(p)
-    add_layout_option(p)
+    cli.add_arch_option(p)
+    cli.add_extension_options(p)
     a = p.parse_args(argv)
-    check_arch(a.arch)
-    load_plugins(a.plugin)
-    if a.layout:
-        if len(a.layout) > 1:
-            fail("render takes one --layout")
-        a.env = load_layouts(a.layout)[0]
+    cli.check_arch(a.arch)
+    if len(a.layout) > 1:
+        cli.fail("render takes one --layout")
+    _, layout_envs = cli.load_extensions(a)
+    a.env = layout_envs[0] if layout_envs else a.env
     check_regime(a.regime)
     if a.every is not None and a.every <= 0:
-        fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"
+        cli.fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"
     config = SimConfig(
         env=a.env,
         algorithm=a.algorithm,
@@ -219,11 +207,11 @@ def main(argv=None) -> int:
         env_seed=a.env_seed,
     )
     config = in_regime(config, a.regime, a.profile)
-    out = check_output(a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif")
+    out = cli.check_output(a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif")
     path = render_trial(config, out, fps=a.fps, every=a.every, max_frames=a.max_frames, arch=a.arch)
     print(f"wrote {path}")
     return 0
 
 
 if __name__ == "__main__":
-    sys.exit(run_cli(main))
+    sys.exit(cli.run_cli(main))

@@ -27,13 +27,11 @@ from . import __version__, kernels
 from .chunks import assemble, plan_chunks, run_chunk
 from .cli import (
     add_arch_option,
-    add_layout_option,
-    add_plugin_option,
+    add_extension_options,
     check_arch,
     check_output,
     fail,
-    load_layouts,
-    load_plugins,
+    load_extensions,
     run_cli,
 )
 from .config import SimConfig, merge, to_dict
@@ -191,8 +189,7 @@ def parse_args(argv):
     p.add_argument("--out", help="output folder (default runs/<preset>)")
     p.add_argument("--config", metavar="FILE.toml", help="override any config field")
     add_arch_option(p)
-    add_plugin_option(p)
-    add_layout_option(p)
+    add_extension_options(p)
     p.add_argument("--list", action="store_true", help="list the experiments and exit")
     p.add_argument("--force", action="store_true", help="replace results of another config")
     p.add_argument(
@@ -214,8 +211,7 @@ def parse_args(argv):
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    plugins = load_plugins(args.plugin)  # before any config: they add sections and names
-    layout_envs = load_layouts(args.layout)
+    plugins, layout_envs = load_extensions(args)  # before any config: sections and names
     base, sweep = preset(args.preset)
     if layout_envs:  # the grids run over the layout files; [sweep] envs may still say otherwise
         sweep = dataclasses.replace(sweep, envs=tuple(layout_envs))

@@ -67,3 +67,19 @@ def ray_to_disc(origin, direction, centre, radius, max_dist) -> float:
     if b >= 0 or disc < 0:
         return max_dist
     return min(-b - np.sqrt(disc), max_dist)
+
+
+def small_comparison(folder, algorithms, trials, *flags):
+    """Run the quick comparison at population 5 into folder/run with `flags` (a plugin, a
+    layout); returns the run folder."""
+    from opiga_ti import sweep
+
+    config = folder / "small.toml"
+    names = ", ".join(f'"{a}"' for a in algorithms)
+    config.write_text(
+        f"[sweep]\nalgorithms = [{names}]\ncomparison_populations = [5]\n"
+        f"comparison_trials = {trials}\n"
+    )
+    args = [*flags, "--config", str(config), "--experiment", "comparison", "--preset", "quick"]
+    assert sweep.main([*args, "--out", str(folder / "run"), "--no-progress"]) == 0
+    return folder / "run"

@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from opiga_ti import ConfigError, SimConfig, simulate
+from opiga_ti import ConfigError, SimConfig, environments, simulate
 from opiga_ti.cli import run_cli
 from opiga_ti.controllers import BUILT_IN, REGISTRY
 from opiga_ti.layouts import Layout
@@ -17,10 +17,12 @@ TABLE = Path(__file__).resolve().parents[1] / "docs" / "bad-inputs.md"
 
 
 @pytest.fixture(autouse=True)
-def only_the_packages_controllers(monkeypatch):
-    """The messages are those of a plain install: no plugin registered."""
+def only_the_packages_extensions(monkeypatch):
+    """The messages are those of a plain install: no plugin or layout file registered."""
     for name in set(REGISTRY) - set(BUILT_IN):
         monkeypatch.delitem(REGISTRY, name)
+    for name in set(environments.REGISTRY) - set(environments.PAPER):
+        monkeypatch.delitem(environments.REGISTRY, name)
 
 
 ROW = re.compile(r"^\| *(\d+) *\| *(.+?) *\| *`(.+?)` *\| *`(.+?)` *\|$")

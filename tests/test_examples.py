@@ -8,11 +8,11 @@ import sys
 import pandas as pd
 import pytest
 
-from opiga_ti import sweep
 from opiga_ti.environments import environment_from_file, generate_layout
 from opiga_ti.layouts import Layout
 
 from .conftest import EXAMPLES
+from .helpers import small_comparison
 
 ROOT = EXAMPLES.parent
 LAYOUT = EXAMPLES / "custom_layout.json"
@@ -20,15 +20,8 @@ LAYOUT = EXAMPLES / "custom_layout.json"
 
 @pytest.fixture(scope="module")
 def layout_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("layout")
-    config = out / "small.toml"
-    config.write_text(
-        '[sweep]\nalgorithms = ["crw", "opiga"]\ncomparison_populations = [5]\n'
-        "comparison_trials = 2\n"
-    )
-    args = ["--layout", str(LAYOUT), "--config", str(config), "--experiment", "comparison"]
-    assert sweep.main([*args, "--preset", "quick", "--out", str(out / "run"), "--no-progress"]) == 0
-    return out / "run"
+    folder = tmp_path_factory.mktemp("layout")
+    return small_comparison(folder, ["crw", "opiga"], 2, "--layout", str(LAYOUT))
 
 
 def test_a_layout_file_is_an_environment_the_package_does_not_name():

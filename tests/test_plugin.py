@@ -18,6 +18,7 @@ from opiga_ti.paper_figures import fig_comparison
 from opiga_ti.runs import load_run
 
 from .conftest import EXAMPLES, SPIRAL
+from .helpers import small_comparison
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -65,16 +66,8 @@ def test_the_spiral_turns_left_after_legs_that_grow():
 
 @pytest.fixture(scope="module")
 def spiral_run(tmp_path_factory):
-    out = tmp_path_factory.mktemp("spiral")
-    config = out / "spiral.toml"
-    config.write_text(
-        '[sweep]\nalgorithms = ["opiga", "crw", "spiral"]\ncomparison_populations = [5]\n'
-        "comparison_trials = 3\n"
-    )
-    args = ["--plugin", str(SPIRAL), "--config", str(config), "--experiment", "comparison"]
-    args += ["--preset", "quick", "--out", str(out / "run"), "--no-progress"]
-    assert sweep.main(args) == 0
-    return out / "run"
+    folder = tmp_path_factory.mktemp("spiral")
+    return small_comparison(folder, ["opiga", "crw", "spiral"], 3, "--plugin", str(SPIRAL))
 
 
 def test_spiral_rows_in_the_comparison(spiral_run):
