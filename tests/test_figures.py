@@ -9,16 +9,18 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from opiga_ti import environments
 from opiga_ti.cli import run_cli
+from opiga_ti.controllers import BUILT_IN
 from opiga_ti.environments import generate_layout
-from opiga_ti.experiments import all_claims
+from opiga_ti.experiments import all_claims, default_experiments
 from opiga_ti.figures import build_all, main
 from opiga_ti.paper import AGREES, DISAGREES, NOT_TESTED, agreement
 from opiga_ti.stats import learning_time_table
 
-EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
-ALGORITHMS = ("opiga", "crw", "levy", "las", "scaam")
-ENV_LT = {"rn": 20.0, "pl": 30.0, "urban": 50.0}
+EXPERIMENTS = default_experiments()  # the paper's five
+ALGORITHMS = BUILT_IN
+ENV_LT = {e: environments.get(e).learning_time_s for e in environments.PAPER}
 DURATION_S = 120.0
 FIGURES = [
     "fig01_layouts.png",

@@ -130,3 +130,26 @@ def test_an_experiment_registered_from_outside_runs(tmp_path, monkeypatch):
     trials = pd.read_parquet(out / "spiral-rn" / "trials.parquet")
     assert list(trials.algorithm) == ["spiral", "spiral"] and (trials.duration_s == 5.0).all()
     assert load_run(out).trials["spiral-rn"].equals(trials)
+
+
+def test_an_installed_package_registers_through_its_entry_point(monkeypatch):
+    """A controller named in the entry-point group `opiga_ti.controllers` of an installed
+    package is registered the first time the registry is asked for its names."""
+    import importlib.metadata
+
+    from opiga_ti import controllers
+
+    class Wanderer(controllers.Controller):
+        name, title = "wanderer", "Wanderer"
+
+    point = importlib.metadata.EntryPoint("wanderer", "x:Wanderer", controllers.ENTRY_POINTS)
+    monkeypatch.setattr(point.__class__, "load", lambda self: Wanderer)
+    monkeypatch.setattr(
+        importlib.metadata,
+        "entry_points",
+        lambda group: [point] if group == controllers.ENTRY_POINTS else [],
+    )
+    monkeypatch.setattr(controllers, "_installed_loaded", False)
+    monkeypatch.setattr(controllers, "REGISTRY", dict(controllers.REGISTRY))
+    assert "wanderer" in controllers.names()
+    assert controllers.get("wanderer") is Wanderer and controllers.title("wanderer") == "Wanderer"
