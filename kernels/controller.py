@@ -25,15 +25,15 @@ from dataclasses import dataclass
 
 from .backend import ti
 
-FIELD_KINDS = ("robot", "trial")
+FIELD_KINDS = ("robot", "trial", "object")
 DTYPES = ("f32", "i32", "vec2")
 
 
 @dataclass(frozen=True)
 class FieldSpec:
     """One world field: `name`, dtype "f32", "i32" or "vec2", shape (T, N, *extra) for a
-    "robot" field or (T, *extra) for a "trial" field, filled with `reset` before
-    every run."""
+    "robot" field, (T, *extra) for a "trial" field or (T, O, *extra) for an "object" field
+    (O: objects per layout), filled with `reset` before every run."""
 
     name: str
     dtype: str = "f32"

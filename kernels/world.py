@@ -73,6 +73,13 @@ ROBOT_FIELDS = (
     FieldSpec("c_g", "i32"),  # deliveries this generation (reset by the GA)
     FieldSpec("e_g", "i32"),  # collisions this generation (reset by the GA)
 )
+# Per (trial, object), reset the same way.
+OBJECT_FIELDS = (
+    FieldSpec("taken_by", "i32", reset=-1, kind="object"),  # robot id or -1
+    FieldSpec("claim", "i32", reset=NO_CLAIM, kind="object"),  # lowest claimant this step
+    FieldSpec("pick_step", "i32", reset=-1, kind="object"),  # step it was picked up, or -1
+    FieldSpec("drop_step", "i32", reset=-1, kind="object"),  # step it reached the nest, or -1
+)
 
 
 @dataclass(frozen=True)
@@ -153,17 +160,13 @@ class World:
 
         self.layout_of = ti.field(i32, T)
         self.tseed = ti.field(ti.u32, T)
-        self.taken_by = ti.field(i32, (T, objects))  # robot id or -1
-        self.claim = ti.field(i32, (T, objects))
-        self.pick_step = ti.field(i32, (T, objects))  # step it was picked up, or -1
-        self.drop_step = ti.field(i32, (T, objects))  # step it reached the nest, or -1
         self.n_left = ti.field(i32, T)  # objects not yet taken
-        self.field_specs = ROBOT_FIELDS + tuple(fields)
+        self.field_specs = ROBOT_FIELDS + OBJECT_FIELDS + tuple(fields)
         dtypes = {"f32": f32, "i32": i32, "vec2": vec2}
         for spec in self.field_specs:
             if hasattr(self, spec.name):
                 raise ValueError(f"field {spec.name!r} is declared twice")
-            lead = (T, N) if spec.kind == "robot" else (T,)
+            lead = {"robot": (T, N), "trial": (T,), "object": (T, objects)}[spec.kind]
             f = ti.field(dtypes[spec.dtype], lead + spec.extra)
             if spec.kind == "robot":
                 self.robot_fields.append(f)
@@ -187,18 +190,9 @@ class World:
                 total += (1 if value.dtype in (ti.u8, ti.i8) else 4) * count
         return total
 
-    def reset_claims(self, n_trials: int, n_objects: int) -> None:
-        """Mark every object of the first n_trials trials unclaimed."""
-        self._kernel_reset_claims(n_trials, n_objects)
-
     def run_fused(self, s0, s1, n_trials, n, ctrl, ablate=0) -> None:
         """Steps [s0, s1) of n_trials trials with n robots each, in one launch."""
         self._kernel_fused(s0, s1, n_trials, n, ctrl, ablate)
-
-    @ti.kernel
-    def _kernel_reset_claims(self, n_trials: ti.i32, n_objects: ti.i32):
-        for t, o in ti.ndrange(n_trials, n_objects):
-            self.claim[t, o] = NO_CLAIM
 
     @ti.kernel
     def _kernel_fused(

@@ -185,10 +185,6 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     seeds = np.zeros(cap_t, dtype=np.uint32)
     seeds[:T] = batch.seeds
     world.tseed.from_numpy(seeds)
-    world.taken_by.fill(-1)
-    world.drop_step.fill(-1)
-    world.pick_step.fill(-1)
-    world.reset_claims(cap_t, cap_o)
     world.reset_fields()
 
     pos = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
