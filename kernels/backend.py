@@ -24,7 +24,8 @@ class ArchUnavailable(RuntimeError):
 
 
 def init(arch: str = "cpu", threads: int | None = None) -> None:
-    """Start the Taichi runtime once per process (a second call with the same arch is free).
+    """Start the Taichi runtime once per process (a second call with the same arch, and the
+    same threads or None, is free).
 
     Args:
         arch: "cpu", "cuda" or "vulkan"; never a silent fallback to another backend.
@@ -35,8 +36,8 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     """
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; choose one of {', '.join(ARCHES)}")
-    if _state["arch"] == arch and _state["threads"] == threads:
-        return
+    if _state["arch"] == arch and threads in (None, _state["threads"]):
+        return  # threads None: whatever this process started with
     if _state["arch"] is not None:
         raise RuntimeError(
             f"Taichi already runs on {_state['arch']} with threads={_state['threads']}; "

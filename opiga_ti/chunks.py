@@ -171,8 +171,33 @@ def _with_grid_keys(trials: pd.DataFrame, table: pd.DataFrame, keys: list) -> pd
     return labelled.drop(columns=["batch_trial"])
 
 
-def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) -> float:
-    """Simulate one chunk and write its tables; returns wall seconds."""
+@dataclasses.dataclass
+class ChunkOutput:
+    """What one chunk computed: its tables (trials, and generations / trace when made),
+    the learned end states per trial, the layouts it ran on, and its wall time (s)."""
+
+    tables: dict
+    end_state: dict
+    layouts: list
+    wall_s: float
+
+
+def load_start_state(out: Path, chunk: Chunk) -> dict | None:
+    """The end states a chunk starts from (its `source` chunk's file), or None."""
+    if chunk.source is None:
+        return None
+    source = chunk_file(out, chunk.source, "state")
+    if not source.exists():
+        raise ConfigError(f"missing end states {source.name} for {chunk.name}")
+    with np.load(source) as data:
+        return {k: data[k] for k in data.files} or None
+
+
+def compute_chunk(chunk: Chunk, initial_state, arch: str, trace_every: int, progress=None):
+    """Simulate one chunk; writes nothing. `initial_state`: the source chunk's end states
+    (a dict, or the source's ChunkOutput), or None."""
+    if isinstance(initial_state, ChunkOutput):
+        initial_state = initial_state.end_state or None
     t0 = time.perf_counter()
     layouts, index_of = [], {}
     layout_index, seeds, learning, trial_in_cell = [], [], [], []
@@ -185,17 +210,10 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
         seeds.append(trial_seeds(chunk.config.seed, cell_key(cell), n, first=first))
         learning += [cell.learning_time_s] * n
         trial_in_cell += list(range(first, first + n))
-    initial = None
-    if chunk.source is not None:
-        source = chunk_file(out, chunk.source, "state")
-        if not source.exists():
-            raise ConfigError(f"missing end states {source.name} for {chunk.name}")
-        with np.load(source) as data:
-            initial = {k: data[k] for k in data.files} or None
     result = simulate(
         chunk.config.replace(trace_every=trace_every),
         seeds=np.concatenate(seeds),
-        initial_state=initial,
+        initial_state=initial_state,
         arch=arch,
         layouts=layouts,
         layout_index=np.array(layout_index),
@@ -214,29 +232,43 @@ def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) ->
     trials = pd.concat([labels, result.trials.drop(columns=["trial"])], axis=1)
     trials["throughput_robot_steps_per_s"] = result.timing["robot_steps"] / result.timing["total_s"]
     trials = trials.rename(columns={"trial_index": "trial"})
+    tables = {}
     if result.generations is not None:
-        gen = _with_grid_keys(trials, result.generations, [*GRID_KEYS, "seed"])
-        write_parquet(gen, chunk_file(out, chunk.name, "generations"))
+        tables["generations"] = _with_grid_keys(trials, result.generations, [*GRID_KEYS, "seed"])
     if result.trace is not None:
-        tr = _with_grid_keys(trials, result.trace, GRID_KEYS)
-        write_parquet(tr, chunk_file(out, chunk.name, "trace"))
+        tables["trace"] = _with_grid_keys(trials, result.trace, GRID_KEYS)
+    wall = time.perf_counter() - t0
+    trials["chunk"] = chunk.name
+    trials["chunk_wall_s"] = wall
+    tables["trials"] = trials.drop(columns=["batch_trial"])
+    return ChunkOutput(tables, result.end_state, result.layouts, wall)
+
+
+def write_chunk(out: Path, chunk: Chunk, output: ChunkOutput) -> None:
+    """Write a computed chunk's files atomically; the trials table last, since its presence
+    marks the chunk finished."""
+    for table in ("generations", "trace"):
+        if table in output.tables:
+            write_parquet(output.tables[table], chunk_file(out, chunk.name, table))
     if any(c.phase != "main" and c.start_from_phase is None for c, _, _ in chunk.cells):
         # A phase others start from: keep its end states (empty for memoryless controllers).
         def save_state(p):
             with open(p, "wb") as fh:
-                np.savez(fh, **result.end_state)
+                np.savez(fh, **output.end_state)
 
         runs.write_atomic(chunk_file(out, chunk.name, "state"), save_state)
-    for layout in result.layouts:
+    for layout in output.layouts:
         path = out / "layouts" / f"{layout.env}-{layout.env_seed}.json"
         if not path.exists():
             runs.write_atomic(path, lambda p, lay=layout: p.write_text(lay.to_json()))
-    wall = time.perf_counter() - t0
-    trials["chunk"] = chunk.name
-    trials["chunk_wall_s"] = wall
-    # The trials table is written last: its presence marks the chunk finished.
-    write_parquet(trials.drop(columns=["batch_trial"]), chunk_file(out, chunk.name, "trials"))
-    return wall
+    write_parquet(output.tables["trials"], chunk_file(out, chunk.name, "trials"))
+
+
+def run_chunk(chunk: Chunk, out: Path, arch: str, trace_every: int, progress) -> float:
+    """Simulate one chunk in this process and write its files; returns wall seconds."""
+    output = compute_chunk(chunk, load_start_state(out, chunk), arch, trace_every, progress)
+    write_chunk(out, chunk, output)
+    return output.wall_s
 
 
 # Top-level config keys that the grids set per cell: refused in a sweep config, left out of

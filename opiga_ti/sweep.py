@@ -22,9 +22,10 @@ from datetime import datetime, timezone
 from pathlib import Path
 
 import numpy as np
+import pandas as pd
 
 from . import __version__, kernels
-from .chunks import assemble, plan_chunks, run_chunk
+from .chunks import assemble, load_start_state, plan_chunks, run_chunk, write_chunk
 from .cli import (
     add_arch_option,
     add_extension_options,
@@ -32,9 +33,11 @@ from .cli import (
     check_output,
     fail,
     load_extensions,
+    load_plugins,
     run_cli,
 )
 from .config import SimConfig, merge, to_dict
+from .environments import environment_from_file
 from .errors import ConfigError
 from .experiments import (
     PRESET_REGIME,
@@ -78,16 +81,74 @@ def resolved_config(name: str, base: SimConfig, sweep: SweepConfig, cells, trace
     }
 
 
+@dataclasses.dataclass
+class Execution:
+    """How chunks run: in this process (client None) or as Dask tasks on `client`;
+    `shard` (I, N) runs only shard I of N (no tables until every shard ran); `merge`
+    only assembles (every chunk must be there)."""
+
+    arch: str = "cpu"
+    trace_every: int = 0
+    client: object = None
+    shard: tuple[int, int] | None = None
+    merge: bool = False
+    plugins: tuple = ()
+    layout_files: tuple = ()
+
+
+def _shard_of(chunk, order: dict, n: int) -> int:
+    """A chunk's shard: its plan position (a dependent chunk goes with its source) mod n."""
+    return order[chunk.source or chunk.name] % n
+
+
+def _run_chunks(chunks, out: Path, ex: Execution, bar, name: str) -> None:
+    """Run the chunks of one experiment that are not finished (this shard's, if sharded)."""
+    order = {c.name: k for k, c in enumerate(chunks)}
+    todo = []
+    for chunk in chunks:
+        if chunk_file(out, chunk.name, "trials").exists():
+            bar.update(chunk.robot_steps)
+        elif ex.shard is None or _shard_of(chunk, order, ex.shard[1]) == ex.shard[0]:
+            todo.append(chunk)
+    if ex.merge and todo:
+        raise ConfigError(
+            f"{name}: {len(todo)} of {len(chunks)} chunks are not finished; run the "
+            "missing shards (or the sweep without --merge) first"
+        )
+    if ex.client is None:
+        # Chunks that others start from run first (generalization: seed 11 before 15).
+        for chunk in sorted(todo, key=lambda c: c.source is not None):
+            bar.set_postfix_str(f"{name}: {chunk.name}")
+            run_chunk(chunk, out, ex.arch, ex.trace_every, bar.update)
+        return
+    from . import distributed
+
+    pending = {c.name for c in todo}
+    starts = {
+        c.name: load_start_state(out, c) for c in todo if c.source and c.source not in pending
+    }
+    futures = distributed.submit(
+        ex.client, todo, starts, ex.arch, ex.trace_every, ex.plugins, ex.layout_files
+    )
+    by_name = {c.name: c for c in todo}
+    for chunk_name_, output in distributed.as_completed(futures):
+        write_chunk(out, by_name[chunk_name_], output)
+        bar.set_postfix_str(f"{name}: {chunk_name_}")
+        bar.update(by_name[chunk_name_].robot_steps)
+
+
 def run_experiment(
-    name, base, sweep, out_root: Path, arch, trace_every, force, bar, labels=None
+    name, base, sweep, out_root: Path, ex: Execution, force, bar, labels=None
 ) -> dict:
     """Run (or resume) one experiment; returns its manifest.
 
     `labels` (preset, regime, profile, ...) are recorded in the manifest.
 
     The manifest says `complete` only once every table holds the rows the plan needs
-    (`rows` in the manifest); until then it says `running`.
+    (`rows` in the manifest); until then (and after a shard that leaves chunks to
+    others) it says `running`.
     """
+    arch, trace_every = ex.arch, ex.trace_every
     exp = build(name, base, sweep)
     out = out_root / name
     resolved = resolved_config(name, base, sweep, exp.cells, trace_every)
@@ -123,14 +184,10 @@ def run_experiment(
     write_json(manifest, manifest_path)
     chunks = plan_chunks(exp.cells, base, sweep.memory_budget_mb)
     t0 = time.perf_counter()
-    # Chunks that others start from run first (generalization: seed 11 before 15).
-    for chunk in sorted(chunks, key=lambda c: c.source is not None):
-        if chunk_file(out, chunk.name, "trials").exists():
-            bar.update(chunk.robot_steps)
-            continue
-        bar.set_postfix_str(f"{name}: {chunk.name}")
-        run_chunk(chunk, out, arch, trace_every, bar.update)
+    _run_chunks(chunks, out, ex, bar, name)
     wall = time.perf_counter() - t0
+    if not all(chunk_file(out, c.name, "trials").exists() for c in chunks):
+        return manifest  # a shard: the tables wait for the other shards
     tables = assemble(out, chunks, trace_every)
     rows = write_tables(out, tables)
     trials = tables["trials"]
@@ -159,7 +216,12 @@ def load_config_file(path: str, base: SimConfig, sweep: SweepConfig):
         ConfigError: unreadable or invalid TOML, an unknown key, a bad value, or a key
             the grids set per cell (`GRID_SET_KEYS`).
     """
-    data = read_toml(path, "config file")
+    return apply_config(read_toml(path, "config file"), base, sweep)
+
+
+def apply_config(data: dict, base: SimConfig, sweep: SweepConfig):
+    """`load_config_file` for the tables already read (a dict, as from TOML)."""
+    data = dict(data)
     for key, reason in GRID_SET_KEYS.items():
         if key in data:
             raise ConfigError(f"config key {key!r} is not used by a sweep: {reason}")
@@ -199,6 +261,10 @@ def parse_args(argv):
         metavar="K",
         help="also write trace.parquet, every K steps",
     )
+    p.add_argument("--workers", type=int, help="run chunks on a Dask cluster of N processes here")
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on this Dask scheduler")
+    p.add_argument("--shard", metavar="I/N", help="run only every N-th chunk, from the I-th")
+    p.add_argument("--merge", action="store_true", help="only assemble the shards' chunks")
     p.add_argument("--no-figures", action="store_true", help="skip figures and report")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
 
@@ -209,15 +275,115 @@ def parse_args(argv):
     return p.parse_args(argv)
 
 
+def configure(preset_name="paper", regime=None, profile=None, config=None, seed=None,
+              trials=None, envs=None):  # fmt: skip
+    """(base config, grid sizes, regime, profile values) of a sweep: the preset, its regime
+    (or `regime`), a config file (path) or dict of overrides, then `seed` and `trials`,
+    which win over the file; `envs` (layout files' environments) replace the grids'."""
+    base, sweep = preset(preset_name)
+    if envs:  # the grids run over the layout files; [sweep] envs may still say otherwise
+        sweep = dataclasses.replace(sweep, envs=tuple(envs))
+    regime = check_regime(regime or PRESET_REGIME[preset_name])
+    profile_values = load_profile(profile) if regime == "paper" else None
+    base = in_regime(base, regime, profile)
+    if config is not None:  # after the regime: a config file can still set any knob
+        data = config if isinstance(config, dict) else read_toml(config, "config file")
+        base, sweep = apply_config(data, base, sweep)
+    if seed is not None:
+        base = base.replace(seed=seed)
+    if trials is not None:
+        if isinstance(trials, bool) or not isinstance(trials, int) or trials <= 0:
+            raise ConfigError(f"--trials must be positive, got {trials}")
+        names = [f.name for f in dataclasses.fields(sweep) if f.name.endswith("_trials")]
+        sweep = dataclasses.replace(sweep, **dict.fromkeys(names, trials))
+    return base, sweep, regime, profile_values
+
+
+def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
+        regime=None, profile=None, seed=None, trials=None, arch="cpu", trace_every=0,
+        shard=None, merge=False, force=False, progress=False, figures=False,
+        plugins=(), layouts=()):  # fmt: skip
+    """Run (or resume) experiments; the Python API the CLI uses.
+
+    Args:
+        experiments: names (default: the paper's five).
+        preset, regime, profile, config, seed, trials: as the CLI's flags; `config` a TOML
+            path or a dict of overrides (`{"duration_s": 60, "sweep": {...}}`).
+        out: run folder; None writes nothing (a temporary folder, removed at the end).
+        client: a `distributed.Client`: chunks run as Dask tasks on its cluster.
+        shard: (I, N): only every N-th chunk, from the I-th; `merge`: only assemble.
+        plugins, layouts: plugin specs and layout files (as `--plugin`, `--layout`).
+    Returns:
+        experiment name -> its trials table (only complete experiments).
+    """
+    import tempfile
+
+    plugins = load_plugins(plugins)
+    layout_envs = [environment_from_file(f).name for f in layouts]
+    base, sweep, regime, profile_values = configure(
+        preset, regime, profile, config, seed, trials, layout_envs
+    )
+    names = list(experiments or default_experiments())
+    for name in names:
+        if name not in experiment_names():
+            raise ConfigError(
+                f"unknown experiment {name!r}; choose from {', '.join(experiment_names())}"
+            )
+    if trace_every < 0:
+        raise ConfigError(f"--trace-every must be >= 0, got {trace_every}")
+    scratch = tempfile.TemporaryDirectory(prefix="opiga-run-") if out is None else None
+    root = Path(scratch.name if scratch else out)
+    ex = Execution(arch, trace_every, client, shard, merge, tuple(plugins),
+                   tuple(str(Path(f).resolve()) for f in layouts))  # fmt: skip
+    if client is None:
+        kernels.init(arch)
+    from tqdm import tqdm
+
+    plans = {
+        n: plan_chunks(build(n, base, sweep).cells, base, sweep.memory_budget_mb) for n in names
+    }
+    total = sum(c.robot_steps for chunks in plans.values() for c in chunks)
+    labels = {"preset": preset, "regime": regime, "profile": profile_values,
+              "plugins": list(ex.plugins), "layout_files": list(ex.layout_files)}  # fmt: skip
+    try:
+        with tqdm(total=total, unit="robot-step", unit_scale=True, disable=not progress,
+                  desc="sweep", dynamic_ncols=True) as bar:  # fmt: skip
+            for name in names:
+                run_experiment(name, base, sweep, root, ex, force, bar, labels)
+        if figures:
+            from .figures import build_all
+
+            build_all(root)
+        tables = {}
+        for name in names:
+            path = root / name / "trials.parquet"
+            manifest = json.loads((root / name / "manifest.json").read_text())
+            if manifest.get("status") == "complete" and path.is_file():
+                tables[name] = pd.read_parquet(path)
+        return tables
+    finally:
+        if scratch is not None:
+            scratch.cleanup()
+
+
+def _shard(text: str | None) -> tuple[int, int] | None:
+    if text is None:
+        return None
+    try:
+        i, n = (int(v) for v in text.split("/"))
+    except ValueError:
+        fail(f"--shard must be I/N with integers, got {text!r}")
+    if not (n >= 1 and 0 <= i < n):
+        fail(f"--shard I/N needs 0 <= I < N, got {text!r}")
+    return i, n
+
+
 def main(argv=None) -> int:
     args = parse_args(argv)
     plugins, layout_envs = load_extensions(args)  # before any config: sections and names
-    base, sweep = preset(args.preset)
-    if layout_envs:  # the grids run over the layout files; [sweep] envs may still say otherwise
+    base, sweep, regime, _ = configure(args.preset, args.regime, args.profile)
+    if layout_envs:
         sweep = dataclasses.replace(sweep, envs=tuple(layout_envs))
-    regime = check_regime(args.regime or PRESET_REGIME[args.preset])
-    profile = load_profile(args.profile) if regime == "paper" else None
-    base = in_regime(base, regime, args.profile)
     if args.list:
         for name in experiment_names():
             try:
@@ -234,56 +400,36 @@ def main(argv=None) -> int:
     check_arch(args.arch)
     if args.trials is not None and args.trials <= 0:
         fail(f"--trials must be positive, got {args.trials}")
-    if args.trace_every < 0:
-        fail(f"--trace-every must be >= 0, got {args.trace_every}")
-    names = args.experiment or list(default_experiments())
-    for name in names:
-        if name not in experiment_names():
-            fail(f"unknown experiment {name!r}; choose from {', '.join(experiment_names())}")
-    if args.config:  # after the regime: a config file can still set any knob
-        base, sweep = load_config_file(args.config, base, sweep)
-    # A flag given on the command line wins over the config file; one not given leaves it.
-    if args.seed is not None:
-        base = base.replace(seed=args.seed)
-    if args.trials is not None:
-        sweep = dataclasses.replace(
-            sweep,
-            **{
-                f.name: args.trials for f in dataclasses.fields(sweep) if f.name.endswith("_trials")
-            },
-        )
+    shard = _shard(args.shard)
+    if args.workers is not None and args.workers <= 0:
+        fail(f"--workers must be a positive integer, got {args.workers}")
+    if args.workers is not None and args.scheduler:
+        fail("give --workers (a cluster on this machine) or --scheduler, not both")
+    if shard and args.merge:
+        fail("--merge assembles every shard's chunks: give it without --shard")
     out = check_output(args.out or f"runs/{args.preset}", folder=True)
-    kernels.init(args.arch)
-    from tqdm import tqdm
+    client = None
+    if args.workers is not None or args.scheduler:
+        from .distributed import open_client
 
-    total = 0
-    for name in names:
-        chunks = plan_chunks(build(name, base, sweep).cells, base, sweep.memory_budget_mb)
-        total += sum(c.robot_steps for c in chunks)
+        client = open_client(args.workers, args.scheduler)
+        print(f"Dask dashboard: {client.dashboard_link}", file=sys.stderr)
     t0 = time.perf_counter()
-    with tqdm(
-        total=total,
-        unit="robot-step",
-        unit_scale=True,
-        disable=args.no_progress,
-        desc="sweep",
-        dynamic_ncols=True,
-    ) as bar:
-        for name in names:
-            labels = {"preset": args.preset, "regime": regime, "profile": profile}
-            labels["plugins"] = plugins
-            labels["layout_files"] = [str(Path(f).resolve()) for f in args.layout]
-            run_experiment(
-                name, base, sweep, out, args.arch, args.trace_every, args.force, bar, labels
-            )
-    wall = time.perf_counter() - t0
-    print(f"{len(names)} experiment(s), {total / 1e6:.0f} M robot-steps in {wall:.1f} s -> {out}")
-    if not args.no_figures:
-        try:
-            from .figures import build_all
-        except ImportError:
-            return 0
-        build_all(out)
+    try:
+        run(args.experiment, args.preset, out, client, args.config, regime=args.regime,
+            profile=args.profile, seed=args.seed, trials=args.trials, arch=args.arch,
+            trace_every=args.trace_every, shard=shard, merge=args.merge, force=args.force,
+            progress=not args.no_progress, figures=not args.no_figures and shard is None,
+            plugins=args.plugin, layouts=args.layout)  # fmt: skip
+    finally:
+        if client is not None:
+            cluster = client.cluster
+            client.close()
+            if cluster is not None:
+                cluster.close()
+    names = args.experiment or list(default_experiments())
+    done = "shard {}/{} of ".format(*shard) if shard else ""
+    print(f"{done}{len(names)} experiment(s) in {time.perf_counter() - t0:.1f} s -> {out}")
     return 0
 
 

@@ -1,0 +1,140 @@
+"""Sweeps on a Dask cluster, shards and the Python API give the in-process tables."""
+
+import hashlib
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from opiga_ti import sweep
+from opiga_ti.experiments import experiment_names
+
+distributed = pytest.importorskip("distributed")
+
+ROOT = Path(__file__).resolve().parents[1]
+EVERY = [n for n in experiment_names() if n != "sensitivity"]  # sensitivity: paper regime only
+SMALL = {"duration_s": 8.0, "layout": {"n_objects": 8}, "sweep": {"scaling_populations": [15, 60]}}
+TABLES = ("trials", "generations", "trace")
+
+
+def digest(run: Path, names) -> dict:
+    """Hash of every result table (timings apart) of each experiment."""
+    out = {}
+    for name in names:
+        for table in TABLES:
+            path = run / name / f"{table}.parquet"
+            if path.is_file():
+                df = pd.read_parquet(path)
+                h = pd.util.hash_pandas_object(df, index=False).values.tobytes()
+                out[f"{name}/{table}"] = (len(df), hashlib.sha1(h).hexdigest())
+    return out
+
+
+def small_run(out, client=None, **kw):
+    return sweep.run(EVERY, "quick", out, client, SMALL, trials=1, trace_every=50, **kw)
+
+
+@pytest.fixture(scope="module")
+def in_process(tmp_path_factory):
+    out = tmp_path_factory.mktemp("inproc")
+    tables = small_run(out)
+    assert set(tables) == set(EVERY)
+    return out, digest(out, EVERY)
+
+
+@pytest.fixture(scope="module")
+def client():
+    from distributed import Client, LocalCluster
+
+    cluster = LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
+    with Client(cluster) as c:
+        yield c
+    cluster.close()
+
+
+def test_a_two_worker_cluster_gives_the_in_process_tables(in_process, client, tmp_path):
+    tables = small_run(tmp_path / "dask", client)
+    assert digest(tmp_path / "dask", EVERY) == in_process[1]
+    assert tables["generalization"].equals(
+        pd.read_parquet(in_process[0] / "generalization" / "trials.parquet")
+    )
+
+
+def test_a_worker_killed_mid_run_loses_and_doubles_nothing(in_process, client, tmp_path):
+    out = tmp_path / "killed"
+    pids = list(client.run(os.getpid).values())
+    done = threading.Event()
+    errors = []
+
+    def go():
+        try:
+            small_run(out, client)
+        except Exception as exc:  # noqa: BLE001 - reported by the assertion below
+            errors.append(exc)
+        done.set()
+
+    threading.Thread(target=go, daemon=True).start()
+    deadline = time.time() + 120
+    while not list(out.glob("*/chunks/*.trials.parquet")) and time.time() < deadline:
+        time.sleep(0.2)
+    os.kill(pids[0], signal.SIGKILL)  # the nanny starts a new worker; its task runs again
+    assert done.wait(600) and not errors, errors
+    assert digest(out, EVERY) == in_process[1]
+
+
+def test_a_client_killed_mid_run_resumes_to_the_same_tables(in_process, tmp_path):
+    out = tmp_path / "resumed"
+    config = tmp_path / "small.toml"
+    config.write_text(
+        "duration_s = 8.0\n[layout]\nn_objects = 8\n[sweep]\nscaling_populations = [15, 60]\n"
+    )
+    args = [sys.executable, "-m", "opiga_ti.sweep", "--preset", "quick", "--trials", "1",
+            "--trace-every", "50", "--config", str(config), "--out", str(out), "--no-progress",
+            "--no-figures", *[a for n in EVERY for a in ("--experiment", n)]]  # fmt: skip
+    proc = subprocess.Popen([*args, "--workers", "2"], cwd=ROOT, stderr=subprocess.DEVNULL)
+    deadline = time.time() + 180
+    while not list(out.glob("*/chunks/*.trials.parquet")) and time.time() < deadline:
+        time.sleep(0.2)
+    proc.kill()
+    proc.wait()
+    assert subprocess.run(args, cwd=ROOT, capture_output=True).returncode == 0  # no Dask
+    assert digest(out, EVERY) == in_process[1]
+
+
+def test_shards_then_merge_equal_a_single_run(in_process, tmp_path):
+    out = tmp_path / "sharded"
+    first = small_run(out, shard=(0, 2))
+    assert set(first) < set(EVERY)  # experiments with chunks in shard 1 wait for it
+    small_run(out, shard=(1, 2))
+    tables = small_run(out, merge=True)
+    assert set(tables) == set(EVERY)
+    assert digest(out, EVERY) == in_process[1]
+
+
+def test_the_python_api_without_out_writes_nothing(in_process, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    tables = sweep.run(["encounters"], "quick", None, None, SMALL, trials=1, trace_every=50)
+    assert tables["encounters"].equals(
+        pd.read_parquet(in_process[0] / "encounters" / "trials.parquet")
+    )
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_an_unreachable_scheduler_is_one_line_within_ten_seconds():
+    t0 = time.perf_counter()
+    out = subprocess.run(
+        [sys.executable, "-m", "opiga_ti.sweep", "--scheduler", "tcp://127.0.0.1:9", "--out",
+         "/tmp/never-written", "--experiment", "encounters"],
+        capture_output=True, text=True, cwd=ROOT,
+    )  # fmt: skip
+    assert time.perf_counter() - t0 < 20  # 10 s to connect, plus Python and Dask imports
+    assert out.returncode == 2 and out.stderr.count("\n") == 1
+    assert out.stderr.startswith("error: cannot reach the Dask scheduler at tcp://127.0.0.1:9")
