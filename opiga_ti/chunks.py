@@ -75,8 +75,10 @@ def chunk_name(alg, n, side, phase, scale, duration, rate, piece: int) -> str:
     return f"{alg}-n{n}-side{round(side * 1000)}mm-{phase}-{digest}-{piece}"
 
 
-def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
-    """Group cells into chunks and split each to fit the memory budget."""
+def plan_chunks(cells, base: SimConfig, budget_mb: float, chunk_trials: int = 0) -> list[Chunk]:
+    """Group cells into chunks and split each to fit the memory budget and, if
+    `chunk_trials` > 0, to hold at most that many trials (finer tasks for many workers;
+    the tables do not change)."""
     groups: dict = {}
     for cell in cells:
         key = (
@@ -107,6 +109,8 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float) -> list[Chunk]:
         per_trial = ROBOT_BYTES * n + OBJECT_BYTES * objects
         per_trial += controllers.get(alg)(config).memory_bytes(n)
         max_trials = max(1, int(budget_mb * 2**20 // per_trial))
+        if chunk_trials > 0:
+            max_trials = min(max_trials, chunk_trials)
         pieces, current, used = [], [], 0
         for cell in members:
             first = 0

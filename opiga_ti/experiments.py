@@ -62,6 +62,7 @@ class SweepConfig(Strict):
     sensitivity_steps: int = 5
     sensitivity_trials: int = 20
     memory_budget_mb: float = 1024.0
+    chunk_trials: int = 0  # > 0: at most this many trials per chunk (tasks for many workers)
 
     def __post_init__(self):
         super().__post_init__()
@@ -98,6 +99,8 @@ class SweepConfig(Strict):
             raise ConfigError(f"sweep.sensitivity_steps must be >= 2, got {self.sensitivity_steps}")
         if self.scaling_duration_s <= 0:
             raise ConfigError("sweep.scaling_duration_s must be positive")
+        if self.chunk_trials < 0:
+            raise ConfigError(f"sweep.chunk_trials must be >= 0, got {self.chunk_trials}")
         for name in ("encounter_arena_side_m", "memory_budget_mb"):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")

@@ -182,7 +182,7 @@ def run_experiment(
         "resolved_config": resolved,
     }
     write_json(manifest, manifest_path)
-    chunks = plan_chunks(exp.cells, base, sweep.memory_budget_mb)
+    chunks = plan_chunks(exp.cells, base, sweep.memory_budget_mb, sweep.chunk_trials)
     t0 = time.perf_counter()
     _run_chunks(chunks, out, ex, bar, name)
     wall = time.perf_counter() - t0
@@ -340,7 +340,10 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
     from tqdm import tqdm
 
     plans = {
-        n: plan_chunks(build(n, base, sweep).cells, base, sweep.memory_budget_mb) for n in names
+        n: plan_chunks(
+            build(n, base, sweep).cells, base, sweep.memory_budget_mb, sweep.chunk_trials
+        )
+        for n in names
     }
     total = sum(c.robot_steps for chunks in plans.values() for c in chunks)
     labels = {"preset": preset, "regime": regime, "profile": profile_values,

@@ -138,3 +138,12 @@ def test_an_unreachable_scheduler_is_one_line_within_ten_seconds():
     assert time.perf_counter() - t0 < 20  # 10 s to connect, plus Python and Dask imports
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert out.stderr.startswith("error: cannot reach the Dask scheduler at tcp://127.0.0.1:9")
+
+
+def test_the_planner_splits_cells_finer_for_many_workers():
+    base, grid, _, _ = sweep.configure("paper")
+    cells = sweep.build("learning-time", base, grid).cells
+    whole = sweep.plan_chunks(cells, base, grid.memory_budget_mb)
+    fine = sweep.plan_chunks(cells, base, grid.memory_budget_mb, chunk_trials=7)
+    assert len(whole) == 1 and all(c.n_trials <= 7 for c in fine)
+    assert sum(c.n_trials for c in fine) == sum(c.n_trials for c in cells) == 900
