@@ -71,7 +71,10 @@ def _task(chunk, start, arch: str, threads: int, trace_every: int, plugins, layo
     from .cli import load_plugins
     from .environments import environment_from_file
 
-    kernels.init(arch, threads)
+    try:
+        kernels.init(arch, threads)
+    except RuntimeError:  # started by an earlier task with other threads: keep those
+        kernels.init(arch)
     load_plugins(plugins)
     for path in layout_files:
         environment_from_file(path)

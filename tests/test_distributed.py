@@ -19,8 +19,13 @@ distributed = pytest.importorskip("distributed")
 
 ROOT = Path(__file__).resolve().parents[1]
 EVERY = [n for n in experiment_names() if n != "sensitivity"]  # sensitivity: paper regime only
-SMALL = {"duration_s": 8.0, "layout": {"n_objects": 8}, "sweep": {"scaling_populations": [15, 60]}}
+# Small, and two controllers (the scaling study's): every experiment, few kernels to compile
+# in each fresh worker process.
+GRIDS = {"scaling_populations": [15, 60], "algorithms": ["opiga", "crw"]}
+SMALL = {"duration_s": 8.0, "layout": {"n_objects": 8}, "sweep": GRIDS}
 TABLES = ("trials", "generations", "trace")
+KILLED = ["generalization", "encounters"]  # a dependency between chunks, and a lone chunk
+RESUMED = ["behaviour", "encounters"]  # OPI-GA only: one controller for the new workers
 
 
 def digest(run: Path, names) -> dict:
@@ -36,8 +41,13 @@ def digest(run: Path, names) -> dict:
     return out
 
 
-def small_run(out, client=None, **kw):
-    return sweep.run(EVERY, "quick", out, client, SMALL, trials=1, trace_every=50, **kw)
+def of(digests: dict, names) -> dict:
+    """The digests of these experiments only."""
+    return {k: v for k, v in digests.items() if k.split("/")[0] in names}
+
+
+def small_run(out, client=None, names=EVERY, **kw):
+    return sweep.run(names, "quick", out, client, SMALL, trials=1, trace_every=50, **kw)
 
 
 @pytest.fixture(scope="module")
@@ -76,7 +86,7 @@ def test_a_worker_killed_mid_run_loses_and_doubles_nothing(in_process, client, t
 
     def go():
         try:
-            small_run(out, client)
+            small_run(out, client, KILLED)
         except Exception as exc:  # noqa: BLE001 - reported by the assertion below
             errors.append(exc)
         done.set()
@@ -87,18 +97,16 @@ def test_a_worker_killed_mid_run_loses_and_doubles_nothing(in_process, client, t
         time.sleep(0.2)
     os.kill(pids[0], signal.SIGKILL)  # the nanny starts a new worker; its task runs again
     assert done.wait(600) and not errors, errors
-    assert digest(out, EVERY) == in_process[1]
+    assert digest(out, KILLED) == of(in_process[1], KILLED)
 
 
 def test_a_client_killed_mid_run_resumes_to_the_same_tables(in_process, tmp_path):
     out = tmp_path / "resumed"
     config = tmp_path / "small.toml"
-    config.write_text(
-        "duration_s = 8.0\n[layout]\nn_objects = 8\n[sweep]\nscaling_populations = [15, 60]\n"
-    )
+    config.write_text("duration_s = 8.0\n[layout]\nn_objects = 8\n")
     args = [sys.executable, "-m", "opiga_ti.sweep", "--preset", "quick", "--trials", "1",
             "--trace-every", "50", "--config", str(config), "--out", str(out), "--no-progress",
-            "--no-figures", *[a for n in EVERY for a in ("--experiment", n)]]  # fmt: skip
+            "--no-figures", *[a for n in RESUMED for a in ("--experiment", n)]]  # fmt: skip
     proc = subprocess.Popen([*args, "--workers", "2"], cwd=ROOT, stderr=subprocess.DEVNULL)
     deadline = time.time() + 180
     while not list(out.glob("*/chunks/*.trials.parquet")) and time.time() < deadline:
@@ -106,7 +114,7 @@ def test_a_client_killed_mid_run_resumes_to_the_same_tables(in_process, tmp_path
     proc.kill()
     proc.wait()
     assert subprocess.run(args, cwd=ROOT, capture_output=True).returncode == 0  # no Dask
-    assert digest(out, EVERY) == in_process[1]
+    assert digest(out, RESUMED) == of(in_process[1], RESUMED)
 
 
 def test_shards_then_merge_equal_a_single_run(in_process, tmp_path):
