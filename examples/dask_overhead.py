@@ -21,11 +21,11 @@ def main() -> None:
     chunks = [c for c in chunks if c.config.algorithm == "crw"][:20]
     with LocalCluster(n_workers=1, threads_per_worker=1, dashboard_address=":0") as cluster:
         with Client(cluster) as client:
-            client.submit(_task, chunks[0], None, "cpu", 2, 0, (), (), pure=False).result()
+            client.submit(_task, chunks[0], None, "cpu", {}, 0, (), (), pure=False).result()
             overhead = []
             for chunk in chunks:
                 t0 = time.perf_counter()
-                future = client.submit(_task, chunk, None, "cpu", 2, 0, (), (), pure=False)
+                future = client.submit(_task, chunk, None, "cpu", {}, 0, (), (), pure=False)
                 output = future.result()
                 overhead.append(time.perf_counter() - t0 - output.wall_s)
     print(

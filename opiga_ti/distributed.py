@@ -50,29 +50,36 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
     return Client(cluster)
 
 
-def taichi_threads(client) -> int:
-    """Taichi CPU threads per worker: the worker machine's cores over its workers (>= 1),
-    unless OPIGA_THREADS sets it."""
+def workers_per_host(client) -> dict[str, int]:
+    """How many of the cluster's workers run on each host."""
+    per_host: dict = {}
+    for info in client.scheduler_info().get("workers", {}).values():
+        per_host[info.get("host")] = per_host.get(info.get("host"), 0) + 1
+    return per_host
+
+
+def taichi_threads(per_host: dict) -> int:
+    """Taichi CPU threads for this worker: its machine's cores over the workers there
+    (>= 1), unless OPIGA_THREADS sets it. Runs on the worker, whose cores count."""
     if os.environ.get("OPIGA_THREADS"):
         return max(1, int(os.environ["OPIGA_THREADS"]))
-    workers = client.scheduler_info().get("workers", {})
-    per_host: dict = {}
-    for info in workers.values():
-        per_host[info.get("host")] = per_host.get(info.get("host"), 0) + 1
-    busiest = max(per_host.values(), default=1)
-    return max(1, (os.cpu_count() or 1) // busiest)
+    from distributed import get_worker
+    from distributed.comm import get_address_host
+
+    here = per_host.get(get_address_host(get_worker().address), 1)
+    return max(1, (os.cpu_count() or 1) // here)
 
 
-def _task(chunk, start, arch: str, threads: int, trace_every: int, plugins, layout_files):
-    """One chunk on a worker: Taichi started once per process, the run's plugins and
-    layout files registered there too."""
+def _task(chunk, start, arch: str, per_host: dict, trace_every: int, plugins, layout_files):
+    """One chunk on a worker: Taichi started once per process (`taichi_threads`), the
+    run's plugins and layout files registered there too."""
     from . import kernels
     from .chunks import compute_chunk
     from .cli import load_plugins
     from .environments import environment_from_file
 
     try:
-        kernels.init(arch, threads)
+        kernels.init(arch, taichi_threads(per_host))
     except RuntimeError:  # started by an earlier task with other threads: keep those
         kernels.init(arch)
     load_plugins(plugins)
@@ -84,12 +91,12 @@ def _task(chunk, start, arch: str, threads: int, trace_every: int, plugins, layo
 def submit(client, chunks, starts: dict, arch: str, trace_every: int, plugins, layout_files):
     """Futures of every chunk, keyed by name. `starts`: end states already on disk for the
     chunks whose source finished earlier; a chunk whose source runs now depends on it."""
-    threads = taichi_threads(client)
+    per_host = workers_per_host(client)
     futures: dict = {}
     for chunk in sorted(chunks, key=lambda c: c.source is not None):
         start = futures.get(chunk.source, starts.get(chunk.name))
         futures[chunk.name] = client.submit(
-            _task, chunk, start, arch, threads, trace_every, plugins, layout_files,
+            _task, chunk, start, arch, per_host, trace_every, plugins, layout_files,
             key=f"chunk-{chunk.name}", pure=False, retries=2,
         )  # fmt: skip
     return futures

@@ -384,9 +384,7 @@ def _shard(text: str | None) -> tuple[int, int] | None:
 def main(argv=None) -> int:
     args = parse_args(argv)
     plugins, layout_envs = load_extensions(args)  # before any config: sections and names
-    base, sweep, regime, _ = configure(args.preset, args.regime, args.profile)
-    if layout_envs:
-        sweep = dataclasses.replace(sweep, envs=tuple(layout_envs))
+    base, sweep, _, _ = configure(args.preset, args.regime, args.profile, envs=layout_envs)
     if args.list:
         for name in experiment_names():
             try:
