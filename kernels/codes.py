@@ -83,7 +83,12 @@ FP_CAMERA_SIN = 35  # sin(half field of view)
 FP_PAIR_REACH = 36  # m, centre distance under which robots interact (rays or LED)
 FP_RECOGNISE = 37  # probability per step that an object in reach is recognised (1: always)
 FP_LEG_TOL = 38  # m, compass headings: a leg ends when less than this is left along it
-N_FP = 39
+FP_CAR_RADIUS = 39  # m
+FP_CAR_STEP = 40  # m a car drives per step
+FP_CAR_SPACING = 41  # m of lane kept between a car and the car ahead (centre to centre)
+FP_CAR_BIN_INV = 42  # 1 / car-cell side (m), spatial worlds
+FP_CAR_REACH = 43  # m, centre distance under which a robot senses a car (rays or camera)
+N_FP = 44
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration
@@ -103,7 +108,9 @@ IP_RECT_BINS = 13  # building bins per side
 IP_OBJ_BINS = 14  # object bins per side
 IP_ROBOT_BINS = 15  # robot cells per side
 IP_COMPASS = 16  # 1: every heading is 0, 90, 180 or 270 degrees (robot.headings = "compass4")
-N_IP = 17
+IP_CARS = 17  # cars per trial
+IP_CAR_BINS = 18  # car cells per side, spatial worlds
+N_IP = 19
 
 # Benchmark-only switches that compile a phase out (kernels take them as templates).
 ABLATE_RAYS = 1  # no static-obstacle ray tracing

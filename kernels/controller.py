@@ -84,8 +84,10 @@ class KernelController:
     Flags, read at compile time:
         shares_fitness: robots read each other's `fitness` when they meet (the spatial
             step then snapshots it with the positions).
-        writes_trial_fields: `sensed` writes trial fields that `search` of other robots
-            reads, so sensing and acting may not share one pass.
+        writes_trial_fields: a hook writes trial fields that other robots' hooks read in
+            the same step (`sensed` writing what their `search` reads; `on_drop` writing
+            what their `fitness` or `met` reads at encounters), so sensing and acting
+            may not share one pass.
     """
 
     name: str

@@ -1,7 +1,11 @@
 """OPI-GA's behaviour component (paper Algorithm 2), in the kernels: energy, the strategy
 PMF and its updates, strategy resampling, and the fitness exchanged when robots meet.
 It is per step and per event, so it runs here; the GA component (Algorithm 1) runs in
-numpy at generation boundaries (`opiga_ti.controllers.opiga`)."""
+numpy at generation boundaries (`opiga_ti.controllers.opiga`).
+
+Two kernel controllers: `OPIGA`, the paper's individual fitness (a robot's own
+deliveries), and `OPIGA_COLLECTIVE` (`opiga.fitness = "collective"`), where the
+deliveries term is the trial's mean over its robots (`TEAM_FIELDS`)."""
 
 from .backend import ti
 from .codes import (
@@ -44,28 +48,65 @@ FIELDS = (
     FieldSpec("mate", "i32", reset=-1),  # fittest robot met this generation, or -1
     FieldSpec("mate_f", reset=-1.0),  # its fitness
 )
+# Collective fitness only: per trial, (T,).
+TEAM_FIELDS = (
+    FieldSpec("team_c_g", "i32", kind="trial"),  # deliveries of all its robots this generation
+    FieldSpec("team_n", "i32", reset=1, kind="trial"),  # its robots (set at the start)
+)
 
 
 @ti.func
-def _func_fitness(w: ti.template(), t, j):
-    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0): the paper's fitness, as printed."""
-    f = w.fp[FP_ALPHA_COLLECT] * ti.cast(w.c_g[t, j], ti.f32)
+def _func_fitness_with(w: ti.template(), t, j, c):
+    """a1 c + a2 / e_g (a1 c when e_g = 0) for robot j, with deliveries term c (f32)."""
+    f = w.fp[FP_ALPHA_COLLECT] * c
     if w.e_g[t, j] > 0:
         f += w.fp[FP_ALPHA_COLLISION] / ti.cast(w.e_g[t, j], ti.f32)
     return f
 
 
 @ti.func
-def _func_opiga_met(w: ti.template(), t, i, f_j, r_j):
-    """Count the encounter for this generation and remember r_j if fitter than every
-    robot met so far."""
+def _func_fitness(w: ti.template(), t, j):
+    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0): the paper's fitness, as printed."""
+    return _func_fitness_with(w, t, j, ti.cast(w.c_g[t, j], ti.f32))
+
+
+@ti.func
+def _func_fitness_team(w: ti.template(), t, j):
+    """F = a1 C_team / N + a2 / e_g (a1 C_team / N when e_g = 0): collective fitness,
+    C_team the deliveries of trial t's N robots this generation, e_g robot j's own."""
+    c = ti.cast(w.team_c_g[t], ti.f32) / ti.cast(w.team_n[t], ti.f32)
+    return _func_fitness_with(w, t, j, c)
+
+
+@ti.func
+def _func_remember_mate(w: ti.template(), t, i, f_i, f_j, r_j):
+    """Count the encounter for this generation and remember r_j (fitness f_j) if fitter
+    than robot i (fitness f_i) and than every robot met so far."""
     w.enc_g[t, i] += 1
-    if f_j > _func_fitness(w, t, i):
+    if f_j > f_i:
         w.enc_fit_g[t, i] += 1
         # Equal fitness: the lower id, so the result does not depend on meeting order.
         if f_j > w.mate_f[t, i] or (f_j == w.mate_f[t, i] and r_j < w.mate[t, i]):
             w.mate[t, i] = r_j
             w.mate_f[t, i] = f_j
+
+
+@ti.func
+def _func_opiga_met(w: ti.template(), t, i, f_j, r_j):
+    """Robot i meets r_j: `_func_remember_mate` against i's own (individual) fitness."""
+    _func_remember_mate(w, t, i, _func_fitness(w, t, i), f_j, r_j)
+
+
+@ti.func
+def _func_opiga_met_team(w: ti.template(), t, i, f_j, r_j):
+    """Robot i meets r_j: `_func_remember_mate` against i's collective fitness."""
+    _func_remember_mate(w, t, i, _func_fitness_team(w, t, i), f_j, r_j)
+
+
+@ti.func
+def _func_opiga_drop_team(w: ti.template(), t, i, step):
+    """A delivery counts for the whole trial (collective fitness)."""
+    ti.atomic_add(w.team_c_g[t], 1)
 
 
 @ti.func
@@ -167,4 +208,18 @@ OPIGA = KernelController(
     fitness=_func_fitness,
     met=_func_opiga_met,
     shares_fitness=True,
+)
+# The same robots, with the deliveries term of the fitness shared by the trial. Acting
+# (`on_drop`) writes team_c_g, which the fitness read at other robots' encounters reads:
+# sensing and acting must not share a pass.
+OPIGA_COLLECTIVE = KernelController(
+    "opiga_collective",
+    clock=_func_opiga_clock,
+    search=_func_opiga_search,
+    on_pickup=_func_opiga_pickup,
+    on_drop=_func_opiga_drop_team,
+    fitness=_func_fitness_team,
+    met=_func_opiga_met_team,
+    shares_fitness=True,
+    writes_trial_fields=True,
 )

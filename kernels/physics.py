@@ -60,6 +60,7 @@ from .geometry import (
 )
 from .rng import _func_uniform
 from .steering import _func_steer
+from .traffic import _func_car_free, _func_cars_clear
 
 NO_CLAIM = 2**30
 STUCK_TURNS = 3
@@ -69,24 +70,41 @@ HOME_LEG_TOL = 0.05
 
 
 @ti.func
-def _func_line_of_sight(w: ti.template(), lay, p, q):
-    """True when no static obstacle lies on the segment p -> q (always, between two
-    points of an arena without buildings: the walls bound a convex square)."""
+def _func_line_of_sight(w: ti.template(), t, lay, p, q):
+    """True when no static obstacle (always, between two points of an arena without
+    buildings: the walls bound a convex square) and no car lies on the segment p -> q."""
     free = 1
     if w.has_buildings[lay] == 1:
         dv = q - p
         dist = dv.norm()
         if dist > 1e-6:
             free = 1 if _func_trace_static(w, lay, p, dv / dist, dist) >= dist - 1e-3 else 0
+    if ti.static(w.has_cars):
+        if free == 1:
+            free = _func_cars_clear(w, t, p, q)
     return free
 
 
 @ti.func
+def _func_home_nest(w: ti.template(), lay, p):
+    """(index, centre) of the nest a robot at p heads for: the only one, or the one its
+    homing cell names (opiga_ti.geometry.home_grids)."""
+    k = 0
+    nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
+    if ti.static(w.multi_nest):
+        if w.n_nests[lay] > 1:
+            ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
+            k = w.nest_of[lay, ix, iy]
+            nest = w.nest[lay, k]
+    return k, nest
+
+
+@ti.func
 def _func_home_direction(w: ti.template(), lay, p):
-    """Unit vector a homing robot follows: straight at the nest without buildings,
+    """Unit vector a homing robot follows: straight at its nest without buildings,
     else the layout's homing grid (opiga_ti.geometry.home_direction_grid; spatial
     worlds: its byte codes, opiga_ti.geometry.home_direction_codes)."""
-    nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
+    _, nest = _func_home_nest(w, lay, p)
     d = (nest - p).normalized()
     if w.has_buildings[lay] == 1:
         ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
@@ -292,7 +310,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         if candidate >= 0:
             ti.atomic_min(w.claim[t, candidate], w.rid[t, i])
         elif seen >= 0:
-            if _func_line_of_sight(w, lay, p, w.obj[lay, seen]) == 1:
+            if _func_line_of_sight(w, t, lay, p, w.obj[lay, seen]) == 1:
                 state = APPROACHING
                 w.target[t, i] = seen
         if state == APPROACHING and w.taken_by[t, w.target[t, i]] >= 0:
@@ -323,7 +341,11 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         else:
             step_len = w.speed[t, i] * w.fp[FP_DT]
             new_p = p + step_len * w.dirv[t, i]
-            if _func_clearance(w, lay, new_p) >= radius:
+            free = 1 if _func_clearance(w, lay, new_p) >= radius else 0
+            if ti.static(w.has_cars):
+                if free == 1 and w.car_gap[t, i] < step_len + 1e-3:
+                    free = _func_car_free(w, t, new_p)
+            if free == 1:
                 w.pos[t, i] = new_p
                 moved = step_len
                 w.stuck[t, i] = 0
@@ -341,12 +363,13 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     ctrl.moved(w, t, i, moved)
 
     if state == HOMING:
-        nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
+        k, nest = _func_home_nest(w, lay, w.pos[t, i])
         dn = w.pos[t, i] - nest
         if dn.dot(dn) < w.fp[FP_NEST_R] * w.fp[FP_NEST_R]:
             w.collected[t, i] += 1
             w.c_g[t, i] += 1
             w.drop_step[t, w.carried[t, i]] = step
+            w.drop_nest[t, w.carried[t, i]] = k
             w.carried[t, i] = -1
             w.state[t, i] = SEARCHING
             w.dirv[t, i] = -w.dirv[t, i]

@@ -4,7 +4,8 @@ Proximity rays (walls, buildings, robots), the contact flag (body within the
 collision distance of an obstacle or robot, so any sensor reading under it is
 contact too, whatever the heading; released only past a larger distance), LED
 encounters (onset of a pair within range) with the fitness exchange, and the
-controller's `sensed` hook (SCAAM marks). All pairs of a trial in grid worlds
+controller's `sensed` hook (SCAAM marks). Cars (kernels/traffic.py) are sensed with the
+static obstacles: rays and contact. All pairs of a trial in grid worlds
 (`_func_sense`, or `_func_sense_trial` for the fused schedule), the robot cell list's
 snapshot in spatial worlds (`_func_sense_cells`).
 """
@@ -29,6 +30,7 @@ from .geometry import (
     _func_rotate,
     _func_trace_static,
 )
+from .traffic import _func_sense_cars
 
 
 @ti.func
@@ -98,6 +100,11 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
         rd[0] = _func_trace_static(w, lay, o_l, d_l, srange)
         rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
         rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
+    if ti.static(w.has_cars):
+        o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
+        rd, car_gap = _func_sense_cars(w, t, p, o_l, o_f, o_r, d_f, d_l, d_r, rd, 1e9)
+        w.car_gap[t, i] = car_gap
+        static_gap = ti.min(static_gap, car_gap)
     return p, d_f, rd, static_gap
 
 

@@ -9,12 +9,18 @@
   building whose width and height are each a uniform fraction in
   ``[building_fill - 0.25, building_fill + 0.25]`` (clipped to ``[0.1, 1]``) of the block, at a
   uniform offset inside it. A building within ``nest_radius_m + nest_clear_m`` of the centre is
-  dropped. Objects are then placed as in RN.
+  dropped. Objects are then placed as in RN. With ``cars``, the layout also lists the
+  car lanes (`opiga_ti.traffic.urban_lanes`).
+
+Nests: ``nests_per_side`` m gives m x m nests at the centres of an m x m tiling of the
+arena (one: the arena centre); in a city, those that would overlap a building are left
+out.
 
 Every object centre is at least ``wall_margin_m`` from the walls and from every building, more
-than ``nest_radius_m + object_radius_m`` from the nest centre, and at least two object radii from
-every other object. Sampling is rejection sampling that gives up after 1000 rejections in a row; a
-request that cannot be met raises :class:`ConfigError`. Randomness comes only from
+than ``nest_radius_m + object_radius_m`` from every nest centre, and at least two object radii
+from every other object. Sampling is rejection
+sampling that gives up after 1000 rejections in a row; a request that cannot be met raises
+:class:`ConfigError`. Randomness comes only from
 ``np.random.default_rng(np.random.SeedSequence([env_seed, code]))`` with a fixed code per
 environment, so ``(env, env_seed, spec)`` fixes the layout.
 """
@@ -26,7 +32,8 @@ import math
 import numpy as np
 
 from .errors import ConfigError
-from .layouts import Layout, LayoutSpec, rect_distance
+from .layouts import Layout, LayoutSpec, nearest_nest, rect_distance
+from .traffic import urban_lanes
 from .values import seed_value
 
 ENV_CODE = {"rn": 1, "pl": 2, "urban": 3}  # second word of the layout's SeedSequence
@@ -120,6 +127,24 @@ def _urban_buildings(rng, spec: LayoutSpec) -> np.ndarray:
     return rects
 
 
+def nest_grid(spec: LayoutSpec, buildings: np.ndarray) -> np.ndarray:
+    """(K, 2) nest centres: the centres of an m x m tiling of the arena (m =
+    ``nests_per_side``), x-major, without those whose disc would overlap a building (so a
+    city keeps about a nest per tile of free space).
+
+    Raises:
+        ConfigError: every nest would overlap a building.
+    """
+    m, side, r = spec.nests_per_side, spec.side_m, spec.nest_radius_m
+    c = (np.arange(m) + 0.5) * side / m
+    nests = np.stack(np.meshgrid(c, c, indexing="ij"), axis=-1).reshape(-1, 2)
+    if len(buildings):
+        nests = nests[rect_distance(nests, buildings).min(axis=1) >= r]
+    if len(nests) == 0:
+        raise ConfigError(f"every one of the {m} x {m} nests would overlap a building")
+    return nests
+
+
 def generate(env: str, env_seed: int, spec: LayoutSpec | None = None) -> Layout:
     """Generate the layout of ``env`` from ``env_seed``.
 
@@ -139,13 +164,13 @@ def generate(env: str, env_seed: int, spec: LayoutSpec | None = None) -> Layout:
     seed_value("env_seed", env_seed)
     rng = np.random.default_rng(np.random.SeedSequence([int(env_seed), ENV_CODE[env]]))
     side, margin, r_obj = spec.side_m, spec.wall_margin_m, spec.object_radius_m
-    centre = np.array([side / 2, side / 2])
     buildings = _urban_buildings(rng, spec) if env == "urban" else np.zeros((0, 4))
+    nests = nest_grid(spec, buildings)
     where = f"the {env} layout (side {side} m)"
 
     def ok(p):
         inside = np.all((p >= margin) & (p <= side - margin), axis=1)
-        clear = np.hypot(*(p - centre).T) > spec.nest_radius_m + r_obj
+        clear = nearest_nest(p, nests)[0] > spec.nest_radius_m + r_obj
         if len(buildings):
             clear &= np.all(rect_distance(p, buildings) >= margin, axis=1)
         return inside & clear
@@ -194,10 +219,12 @@ def generate(env: str, env_seed: int, spec: LayoutSpec | None = None) -> Layout:
         env=env,
         env_seed=int(env_seed),
         side_m=side,
-        nest_xy=(side / 2, side / 2),
+        nest_xy=tuple(nests[0]),
         nest_radius_m=spec.nest_radius_m,
         object_radius_m=r_obj,
         buildings=buildings,
         objects=objects,
         cluster_of=cluster_of,
+        nests=nests,
+        lanes=urban_lanes(spec) if env == "urban" and spec.cars > 0 else None,
     )

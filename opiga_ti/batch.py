@@ -39,6 +39,7 @@ class Batch:
         # (T, O) layout index of each kernel object (spatial worlds number objects in bin
         # order); None: kernel object k is the layout's object k.
         self.object_order = None
+        self.cars = None  # with cars: their step-0 state (opiga_ti.traffic.start_cars)
 
     def get(self, name: str) -> np.ndarray:
         block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]

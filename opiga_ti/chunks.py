@@ -20,7 +20,7 @@ from . import (
 from .config import SimConfig
 from .environments import generate_layout
 from .errors import ConfigError
-from .experiments import Cell, scaled_layout
+from .experiments import Cell, apply_settings, scaled_layout, setting_column
 from .rng import string_key, trial_seeds
 from .runs import chunk_file, write_parquet
 from .simulator import simulate
@@ -66,11 +66,13 @@ def cell_key(cell: Cell) -> tuple:
     )
 
 
-def chunk_name(alg, n, side, phase, scale, duration, rate, piece: int) -> str:
+def chunk_name(alg, n, side, phase, scale, duration, rate, piece: int, settings=()) -> str:
     """A chunk's file stem: readable, free of dots, and distinct for every group key
-    (the digest covers the exact side, scale, duration and recognition rate that the
-    rounded parts hide)."""
-    exact = repr((alg, n, float(side), phase, float(scale), duration, rate)).encode()
+    (the digest covers the exact side, scale, duration, recognition rate and cell
+    settings that the rounded parts hide; without settings it is what it was before
+    they existed)."""
+    key = (alg, n, float(side), phase, float(scale), duration, rate)
+    exact = repr(key + ((tuple(settings),) if settings else ())).encode()
     digest = hashlib.sha256(exact).hexdigest()[:8]
     return f"{alg}-n{n}-side{round(side * 1000)}mm-{phase}-{digest}-{piece}"
 
@@ -89,10 +91,11 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float, chunk_trials: int = 0)
             cell.layout_scale,
             cell.duration_s,
             cell.recognition_per_s,
+            cell.settings,
         )
         groups.setdefault(key, []).append(cell)
     chunks = []
-    for (alg, n, side, phase, scale, duration, rate), members in groups.items():
+    for (alg, n, side, phase, scale, duration, rate, settings), members in groups.items():
         layout = scaled_layout(base.layout, scale)
         robot = base.robot
         if rate is not None:
@@ -105,6 +108,7 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float, chunk_trials: int = 0)
             duration_s=duration or base.duration_s,
             robot=robot,
         )
+        config = apply_settings(config, settings)
         objects = max(128, 2 * layout.n_objects, 10 * layout.n_clusters)
         per_trial = ROBOT_BYTES * n + OBJECT_BYTES * objects
         per_trial += controllers.get(alg)(config).memory_bytes(n)
@@ -126,8 +130,10 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float, chunk_trials: int = 0)
             pieces.append(current)
         start_from = members[0].start_from_phase
         for k, piece in enumerate(pieces):
-            name = chunk_name(alg, n, side, phase, scale, duration, rate, k)
-            source = start_from and chunk_name(alg, n, side, start_from, scale, duration, rate, k)
+            name = chunk_name(alg, n, side, phase, scale, duration, rate, k, settings)
+            source = start_from and chunk_name(
+                alg, n, side, start_from, scale, duration, rate, k, settings
+            )
             config_k = config.replace(n_trials=sum(p[2] for p in piece))
             chunks.append(Chunk(name, piece, config_k, source))
     names = [c.name for c in chunks]
@@ -233,14 +239,18 @@ def compute_chunk(chunk: Chunk, initial_state, arch: str, trace_every: int, prog
             "recognition_per_s": chunk.config.robot.recognition_per_s,
         }
     )
+    settings = chunk.cells[0][0].settings
+    for key, value in settings:
+        labels[setting_column(key)] = value
     trials = pd.concat([labels, result.trials.drop(columns=["trial"])], axis=1)
     trials["throughput_robot_steps_per_s"] = result.timing["robot_steps"] / result.timing["total_s"]
     trials = trials.rename(columns={"trial_index": "trial"})
     tables = {}
+    keys = GRID_KEYS + [setting_column(key) for key, _ in settings]
     if result.generations is not None:
-        tables["generations"] = _with_grid_keys(trials, result.generations, [*GRID_KEYS, "seed"])
+        tables["generations"] = _with_grid_keys(trials, result.generations, [*keys, "seed"])
     if result.trace is not None:
-        tables["trace"] = _with_grid_keys(trials, result.trace, GRID_KEYS)
+        tables["trace"] = _with_grid_keys(trials, result.trace, keys)
     wall = time.perf_counter() - t0
     trials["chunk"] = chunk.name
     trials["chunk_wall_s"] = wall

@@ -90,6 +90,9 @@ class OpigaConfig(Strict):
     alpha_collect: float = 2.0
     alpha_collision: float = 1.0
     encounters: bool = True  # False: no LED exchange at all
+    # "individual": F from the robot's own deliveries c_g (paper); "collective": from the
+    # trial's mean deliveries C_team / N (collisions stay the robot's own).
+    fitness: str = "individual"
 
 
 @dataclass(frozen=True)
@@ -263,6 +266,8 @@ def validate(c: SimConfig) -> None:
     _probability("opiga.mutation_rate", g.mutation_rate)
     _positive("opiga.boost", g.boost)
     _non_negative("opiga.pmf_step", g.pmf_step)
+    if g.fitness not in ("individual", "collective"):
+        raise ConfigError(f"opiga.fitness must be 'individual' or 'collective', got {g.fitness!r}")
     if c.las.cells_per_side < 2:
         raise ConfigError(
             f"las.cells_per_side must be an integer >= 2, got {c.las.cells_per_side!r}"

@@ -14,9 +14,14 @@ environments and learning times differ per trial, not per launch.
 | encounters     | Figs. 11-13    | OPI-GA, RN, 15 robots, 1.4 m arena, generation logs |
 | scaling        | beyond paper   | OPI-GA, CRW x RN, Urban x 15 .. 150 000 robots, density kept |
 | sensitivity    | beyond paper   | comparison grid x recognition rates, always down to the base's |
+| traffic        | future work    | 5 algorithms, Urban, 15 robots, 0 / 5 / 10 / 20 cars |
+| fitness        | future work    | OPI-GA, individual vs collective fitness x 3 envs x 5, 10, 15 |
 
-`scaling` and `sensitivity` are not paper experiments: they run only when named
-(`--experiment scaling`). `sensitivity` repeats the comparison grid at
+`scaling`, `sensitivity`, `traffic` and `fitness` are not paper experiments: they run
+only when named (`--experiment scaling`). `scaling` runs each population with one nest
+and with a nest per 4 m^2 (`scaling_nests`); `traffic` and `fitness` are the paper's
+future work (section 6), and their cells differ only in settings, so they share trial
+seeds (common random numbers). `sensitivity` repeats the comparison grid at
 `sensitivity_steps` recognition rates spaced evenly in log from 1 (always) down to the base
 config's `robot.recognition_per_s` (the calibrated value in the paper regime), with the
 same trial seeds at every rate (common random numbers).
@@ -59,6 +64,13 @@ class SweepConfig(Strict):
     scaling_duration_s: float = 60.0
     scaling_algorithms: tuple[str, ...] = ("opiga", "crw")
     scaling_envs: tuple[str, ...] = ("rn", "urban")
+    # "density": nests_per_side = round(arena side / 2 m), a nest per 4 m^2; "one": one nest
+    scaling_nests: tuple[str, ...] = ("density", "one")
+    traffic_cars: tuple[int, ...] = (0, 5, 10, 20)
+    traffic_population: int = 15
+    traffic_trials: int = 50
+    fitness_populations: tuple[int, ...] = (5, 10, 15)
+    fitness_trials: int = 50
     sensitivity_steps: int = 5
     sensitivity_trials: int = 20
     memory_budget_mb: float = 1024.0
@@ -81,11 +93,19 @@ class SweepConfig(Strict):
             "encounter_population",
             "encounter_trials",
             "scaling_trials",
+            "traffic_population",
+            "traffic_trials",
+            "fitness_trials",
             "sensitivity_trials",
         ):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")
-        for name in ("comparison_populations", "behaviour_populations", "scaling_populations"):
+        for name in (
+            "comparison_populations",
+            "behaviour_populations",
+            "scaling_populations",
+            "fitness_populations",
+        ):
             if any(v <= 0 for v in getattr(self, name)):
                 raise ConfigError(f"sweep.{name} must be positive integers")
         if any(v <= 0 for v in self.learning_times_s):
@@ -97,6 +117,13 @@ class SweepConfig(Strict):
             raise ConfigError(f"sweep.scaling_envs: choose from {environments.PAPER}")
         if self.sensitivity_steps < 2:
             raise ConfigError(f"sweep.sensitivity_steps must be >= 2, got {self.sensitivity_steps}")
+        bad_nests = [v for v in self.scaling_nests if v not in ("density", "one")]
+        if bad_nests or not self.scaling_nests:
+            raise ConfigError(
+                f"sweep.scaling_nests: choose from ('density', 'one'), got {self.scaling_nests!r}"
+            )
+        if not self.traffic_cars or min(self.traffic_cars) < 0:
+            raise ConfigError(f"sweep.traffic_cars must be counts >= 0, got {self.traffic_cars!r}")
         if self.scaling_duration_s <= 0:
             raise ConfigError("sweep.scaling_duration_s must be positive")
         if self.chunk_trials < 0:
@@ -123,6 +150,28 @@ class Cell:
     layout_scale: float = 1.0  # lengths x this, object counts x its square (scaling)
     duration_s: float | None = None  # None: the base config's
     recognition_per_s: float | None = None  # None: the base config's robot.recognition_per_s
+    # ("section.key", value) pairs set on the base config for this cell, e.g.
+    # ("layout.cars", 10); each becomes a column "section_key" of the cell's tables.
+    # Left out of the trial seeds, so cells that differ only here share them.
+    settings: tuple = ()
+
+
+def setting_column(key: str) -> str:
+    """The table column of a cell setting: "layout.cars" -> "layout_cars"."""
+    return key.replace(".", "_")
+
+
+def apply_settings(config: SimConfig, settings) -> SimConfig:
+    """`config` with each ("section.key", value) of a cell's settings set (values checked
+    by the section's dataclass)."""
+    import dataclasses
+
+    for key, value in settings:
+        section, name = key.split(".")
+        config = config.replace(
+            **{section: dataclasses.replace(getattr(config, section), **{name: value})}
+        )
+    return config
 
 
 @dataclass(frozen=True)
@@ -184,6 +233,8 @@ def preset(name: str) -> tuple[SimConfig, SweepConfig]:
             encounter_trials=3,
             scaling_populations=(15, 150, 1500),
             scaling_duration_s=10.0,
+            traffic_trials=3,
+            fitness_trials=3,
         )
     raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
 
@@ -230,6 +281,8 @@ class ExperimentSpec:
         claims: ``(claim, check)`` pairs; ``check(tables, metric)`` returns (verdict,
             evidence) or raises `opiga_ti.paper.MissingData`.
         default: run when no `--experiment` is named (the paper's five).
+        report: ``"module:function"`` taking the experiment's trials table and returning a
+            markdown section of ``report.md`` (title included), or None.
     """
 
     name: str
@@ -239,6 +292,7 @@ class ExperimentSpec:
     figures: tuple = ()
     claims: tuple = ()
     default: bool = True
+    report: str | None = None
 
 
 REGISTRY: dict[str, ExperimentSpec] = {}
@@ -340,26 +394,54 @@ def _encounter_cells(g: Grid) -> list[Cell]:
     ]
 
 
+def scaling_nests_per_side(side_m: float) -> int:
+    """Nests per side that keep one nest per 4 m^2 (the paper's arena) as the arena grows."""
+    return max(1, round(side_m / 2.0))
+
+
 def _scaling_cells(g: Grid) -> list[Cell]:
     s, side = g.sweep, g.base.layout.side_m
     cells = []
     for alg in s.scaling_algorithms:
         for n in s.scaling_populations:
             k = (n / 15) ** 0.5  # side x k keeps 15 robots and 20 objects per 4 m^2
-            for env in s.scaling_envs:
-                cells.append(
-                    g.cell(
-                        "scaling",
-                        alg,
-                        env,
-                        n,
-                        s.scaling_trials,
-                        arena_side_m=side * k,
-                        layout_scale=k,
-                        duration_s=s.scaling_duration_s,
-                    )  # fmt: skip
-                )
+            for nests in s.scaling_nests:
+                m = scaling_nests_per_side(side * k) if nests == "density" else 1
+                for env in s.scaling_envs:
+                    cells.append(
+                        g.cell(
+                            "scaling",
+                            alg,
+                            env,
+                            n,
+                            s.scaling_trials,
+                            arena_side_m=side * k,
+                            layout_scale=k,
+                            duration_s=s.scaling_duration_s,
+                            settings=(("layout.nests_per_side", m),),
+                        )  # fmt: skip
+                    )
     return cells
+
+
+def _traffic_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    return [
+        g.cell("traffic", alg, "urban", s.traffic_population, s.traffic_trials,
+               settings=(("layout.cars", int(cars)),))
+        for alg in s.algorithms
+        for cars in s.traffic_cars
+    ]  # fmt: skip
+
+
+def _fitness_cells(g: Grid) -> list[Cell]:
+    s = g.sweep
+    return [
+        g.cell("fitness", "opiga", env, n, s.fitness_trials, settings=(("opiga.fitness", mode),))
+        for mode in ("individual", "collective")
+        for env in s.envs
+        for n in s.fitness_populations
+    ]
 
 
 def _sensitivity_cells(g: Grid) -> list[Cell]:
@@ -373,6 +455,7 @@ def _sensitivity_cells(g: Grid) -> list[Cell]:
 
 _PF = "opiga_ti.paper_figures"
 _GROWTH = "opiga_ti.figures"
+_FUTURE = "opiga_ti.future_work"
 for _spec in (
     ExperimentSpec(
         "learning-time", "Tables 2-4", "OPI-GA learning-time sweep per environment",
@@ -415,6 +498,16 @@ for _spec in (
         "sensitivity", "beyond paper", "comparison grid at recognition rates from always down",
         _sensitivity_cells, figures=(("fig_sensitivity.png", f"{_GROWTH}:fig_sensitivity"),),
         default=False,
+    ),
+    ExperimentSpec(
+        "traffic", "future work", "every algorithm in Urban with 0 / 5 / 10 / 20 cars",
+        _traffic_cells, figures=(("fig_traffic.png", f"{_FUTURE}:fig_traffic"),),
+        report=f"{_FUTURE}:traffic_section", default=False,
+    ),
+    ExperimentSpec(
+        "fitness", "future work", "OPI-GA individual vs collective fitness",
+        _fitness_cells, figures=(("fig_fitness.png", f"{_FUTURE}:fig_fitness"),),
+        report=f"{_FUTURE}:fitness_section", default=False,
     ),
 ):  # fmt: skip
     register_experiment(_spec)

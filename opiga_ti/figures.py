@@ -197,6 +197,13 @@ def build_all(run_dir) -> dict:
         else:
             sensitivity.to_csv(out / "tables" / "sensitivity.csv", index=False)
             written.append(out / "tables" / "sensitivity.csv")
+    sections = []
+    for exp, spec in experiments.REGISTRY.items():
+        if spec.report and exp in data.trials:
+            try:
+                sections.append(_resolve(spec.report)(data.trials[exp]))
+            except Skip as e:
+                skipped[f"{exp} report section"] = str(e)
     agree = agreement(data.trials, experiments.all_claims())
     agree.to_csv(out / "tables" / "agreement.csv", index=False)
     written.append(out / "tables" / "agreement.csv")
@@ -205,7 +212,7 @@ def build_all(run_dir) -> dict:
     manifests = {k: v for k, v in data.manifests.items() if k in paper}
     tables = {k: v for k, v in data.trials.items() if k in paper}
     text = render_report(
-        data.root, manifests, tables, captions, learning, agree, skipped, sensitivity
+        data.root, manifests, tables, captions, learning, agree, skipped, sensitivity, sections
     )
     report.write_text(text)
     return {"written": [str(p) for p in written], "skipped": skipped, "report": str(report)}

@@ -10,7 +10,7 @@ import numpy as np
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import dijkstra
 
-from .layouts import Layout
+from .layouts import Layout, nearest_nest
 
 SQRT_HALF = np.sqrt(0.5)
 
@@ -46,32 +46,39 @@ def clearance_grid(layout: Layout, cell_m: float) -> np.ndarray:
 def home_direction_grid(
     layout: Layout, clearance: np.ndarray, cell_m: float, radius_m: float, margin_m: float = 0.05
 ) -> np.ndarray:
-    """(G, G, 2) float32 unit vectors a homing robot follows to reach the nest.
+    """(G, G, 2) float32 unit vectors a homing robot follows (`home_grids`' first grid)."""
+    return home_grids(layout, clearance, cell_m, radius_m, margin_m)[0]
 
-    Straight at the nest centre where that segment keeps `radius_m + margin_m`
-    from every obstacle; elsewhere the first step of the shortest 8-connected
-    grid path (Dijkstra) through cells with that clearance. Cells the path
-    search cannot reach also point straight at the nest.
+
+def home_grids(
+    layout: Layout, clearance: np.ndarray, cell_m: float, radius_m: float, margin_m: float = 0.05
+) -> tuple[np.ndarray, np.ndarray]:
+    """Homing: (direction (G, G, 2) float32 unit vectors, nest (G, G) int32 the nest each
+    cell's robots head for).
+
+    A cell's nest is the one its shortest 8-connected grid path (Dijkstra from every
+    nest at once, through cells that keep `radius_m + margin_m` from every obstacle)
+    reaches first; without buildings, or where no path reaches, the nearest nest. The
+    direction is straight at that nest's centre where the segment keeps the clearance,
+    elsewhere the path's first step.
     """
     x, y, n = cell_centres(layout.side_m, cell_m)
-    nest = np.asarray(layout.nest_xy, dtype=np.float64)
-    to_nest = np.stack([nest[0] - x, nest[1] - y], axis=-1)
-    dist = np.linalg.norm(to_nest, axis=-1, keepdims=True)
-    direct = to_nest / np.maximum(dist, 1e-9)
+    nests = np.asarray(layout.nests, dtype=np.float64)
+    centres = np.stack([x.ravel(), y.ravel()], axis=-1)
+    nest_of = nearest_nest(centres, nests)[1].reshape(n, n)
+
+    def direct_to(nest_of):
+        to_nest = nests[nest_of] - np.stack([x, y], axis=-1)
+        dist = np.linalg.norm(to_nest, axis=-1, keepdims=True)
+        return to_nest, dist, to_nest / np.maximum(dist, 1e-9)
+
+    to_nest, dist, direct = direct_to(nest_of)
     if len(layout.buildings) == 0:
-        return direct.astype(np.float32)
+        return direct.astype(np.float32), nest_of.astype(np.int32)
 
     need = radius_m + margin_m
     free = clearance >= need
-    # Segment test: sample the clearance along each cell's straight line to the nest.
-    clear_line = np.ones((n, n), dtype=bool)
-    for f in np.linspace(0.0, 1.0, 64):
-        px = x + f * to_nest[..., 0]
-        py = y + f * to_nest[..., 1]
-        ix = np.clip((px / cell_m).astype(int), 0, n - 1)
-        iy = np.clip((py / cell_m).astype(int), 0, n - 1)
-        clear_line &= clearance[ix, iy] >= need
-    # Cost to reach the nest over free cells.
+    # Cost to reach the nearest nest over free cells.
     idx = np.arange(n * n).reshape(n, n)
     rows, cols, weights = [], [], []
     for dx, dy in ((1, 0), (0, 1), (1, 1), (1, -1)):
@@ -89,7 +96,22 @@ def home_direction_grid(
         shape=(n * n, n * n),
     ).tocsr()
     in_nest = (dist[..., 0] < layout.nest_radius_m) & free
-    cost = dijkstra(graph, directed=False, indices=idx[in_nest], min_only=True).reshape(n, n)
+    cost, _, source = dijkstra(
+        graph, directed=False, indices=idx[in_nest], min_only=True, return_predecessors=True
+    )
+    cost = cost.reshape(n, n)
+    if len(nests) > 1:
+        reached = source.reshape(n, n) >= 0
+        nest_of = np.where(reached, nest_of.ravel()[np.maximum(source, 0)].reshape(n, n), nest_of)
+        to_nest, dist, direct = direct_to(nest_of)
+    # Segment test: sample the clearance along each cell's straight line to its nest.
+    clear_line = np.ones((n, n), dtype=bool)
+    for f in np.linspace(0.0, 1.0, 64):
+        px = x + f * to_nest[..., 0]
+        py = y + f * to_nest[..., 1]
+        ix = np.clip((px / cell_m).astype(int), 0, n - 1)
+        iy = np.clip((py / cell_m).astype(int), 0, n - 1)
+        clear_line &= clearance[ix, iy] >= need
     # Steepest descent to the cheapest neighbour.
     best = np.full((n, n), np.inf)
     step = np.zeros((n, n, 2))
@@ -104,7 +126,7 @@ def home_direction_grid(
             step[better] = np.array([dx, dy]) / np.hypot(dx, dy)
     use_path = ~clear_line & np.isfinite(cost) & np.isfinite(best)
     out = np.where(use_path[..., None], step, direct)
-    return out.astype(np.float32)
+    return out.astype(np.float32), nest_of.astype(np.int32)
 
 
 # The eight grid steps a homing path can take, as `home_direction_grid` writes them.

@@ -1,9 +1,10 @@
 """Arena layouts: the static part of a trial, and the settings they are generated from.
 
-A layout is a square walled arena ``[0, side]^2``, the nest disc at its centre,
-rectangular buildings and the object centres; all lengths are metres. `Layout` checks
-its geometry on creation (objects inside the arena, outside buildings and the nest; the
-nest clear) and reads and writes JSON. The paper's three generators are in
+A layout is a square walled arena ``[0, side]^2``, one or more nest discs (one at the
+centre by default), rectangular buildings, the object centres and, in a city, the car
+lanes; all lengths are metres. `Layout` checks its geometry on creation (objects inside
+the arena, outside buildings and every nest; nests clear of buildings and of each other)
+and reads and writes JSON. The paper's three generators are in
 `opiga_ti.arenas`; the registry of environments, which names them, in
 `opiga_ti.environments`.
 """
@@ -40,6 +41,10 @@ class LayoutSpec(Strict):
     street_width_m: float = 0.3
     building_fill: float = 0.55
     nest_clear_m: float = 0.15
+    nests_per_side: int = 1  # a regular grid of nests_per_side^2 nests (1: the centre)
+    cars: int = 0  # Urban: cars per trial, driving round the blocks (opiga_ti.traffic)
+    car_speed_mps: float = 0.2
+    car_radius_m: float = 0.06
 
     def __post_init__(self):
         super().__post_init__()
@@ -60,6 +65,13 @@ class LayoutSpec(Strict):
             "street_width_m": (self.street_width_m > 0, "> 0"),
             "building_fill": (0 < self.building_fill <= 1, "in (0, 1]"),
             "nest_clear_m": (self.nest_clear_m >= 0, ">= 0"),
+            "nests_per_side": (self.nests_per_side >= 1, ">= 1"),
+            "cars": (self.cars >= 0, ">= 0"),
+            "car_speed_mps": (self.car_speed_mps >= 0, ">= 0"),
+            "car_radius_m": (
+                0 < self.car_radius_m < self.street_width_m / 4,
+                "in (0, street_width_m / 4): a lane is a quarter street from a block",
+            ),
         }
         for name, (good, need) in rules.items():
             if not good:
@@ -81,15 +93,22 @@ class Layout:
         env: the environment's name (`opiga_ti.environments`).
         env_seed: the seed the layout was generated from.
         side_m: arena side; the arena is ``[0, side_m]^2``, walled.
-        nest_xy: nest centre ``(x, y)`` in metres (the arena centre).
-        nest_radius_m: nest disc radius.
+        nest_xy: the first nest's centre ``(x, y)`` in metres (the arena centre when there
+            is one nest).
+        nest_radius_m: nest disc radius (every nest).
         object_radius_m: object radius.
         buildings: ``(B, 4)`` rows ``x0, y0, x1, y1`` with ``x0 < x1``, ``y0 < y1``; ``(0, 4)``
             for RN and PL.
         objects: ``(O, 2)`` object centres.
         cluster_of: ``(O,)`` PL cluster index of each object, ``-1`` for RN and Urban.
+        nests: ``(K, 2)`` nest centres, the first at ``nest_xy``; default ``[nest_xy]``.
+            Discs are at least two radii apart (edge to edge), so a point in a nest is
+            in the nearest one.
+        lanes: ``(R, 4)`` car lanes, rectangles ``x0, y0, x1, y1`` whose boundary a car
+            drives round (opiga_ti.traffic); ``(0, 4)`` without a city.
 
-    ``==`` is identity (arrays have no single truth value); use :meth:`same_as`.
+    JSON without ``nests`` or ``lanes`` (files written before they existed) reads as the
+    defaults. ``==`` is identity (arrays have no single truth value); use :meth:`same_as`.
     """
 
     env: str
@@ -101,20 +120,30 @@ class Layout:
     buildings: np.ndarray
     objects: np.ndarray
     cluster_of: np.ndarray
+    nests: np.ndarray | None = None
+    lanes: np.ndarray | None = None
 
     def __post_init__(self):
         _check_env(self.env, self.env_seed)
         try:
+            nest = tuple(float(v) for v in self.nest_xy)
             arrays = {
                 "buildings": np.array(self.buildings, np.float64).reshape(-1, 4),
                 "objects": np.array(self.objects, np.float64).reshape(-1, 2),
                 "cluster_of": np.array(self.cluster_of, np.int64).reshape(-1),
+                "nests": np.array(nest if self.nests is None else self.nests, np.float64).reshape(
+                    -1, 2
+                ),
+                "lanes": np.array(() if self.lanes is None else self.lanes, np.float64).reshape(
+                    -1, 4
+                ),
             }
-            nest = tuple(float(v) for v in self.nest_xy)
         except (TypeError, ValueError) as e:
             raise ConfigError(f"layout arrays have the wrong shape or type: {e}") from None
         if len(nest) != 2 or len(arrays["cluster_of"]) != len(arrays["objects"]):
             raise ConfigError("layout: nest_xy needs 2 values and cluster_of one per object")
+        if len(arrays["nests"]) == 0 or tuple(arrays["nests"][0]) != nest:
+            raise ConfigError("layout: nests must start with nest_xy")
         for name, a in arrays.items():
             a.setflags(write=False)
             object.__setattr__(self, name, a)
@@ -134,9 +163,16 @@ class Layout:
             raise ConfigError("layout: every length and coordinate must be a finite number")
         if not (side > 0 and self.nest_radius_m > 0 and r > 0):
             raise ConfigError("layout: side_m, nest_radius_m and object_radius_m must be > 0")
-        (nx, ny), nest_r = self.nest_xy, self.nest_radius_m
-        if min(nx, ny) < nest_r or max(nx, ny) > side - nest_r:
-            raise ConfigError(f"layout: the nest disc at {self.nest_xy} leaves the arena")
+        nest_r, nests = self.nest_radius_m, self.nests
+        for nx, ny in nests:
+            if min(nx, ny) < nest_r or max(nx, ny) > side - nest_r:
+                raise ConfigError(f"layout: the nest disc at ({nx:g}, {ny:g}) leaves the arena")
+        if len(nests) > 1:
+            from scipy.spatial import cKDTree
+
+            gap, _ = cKDTree(nests).query(nests, k=2)
+            if gap[:, 1].min() < 4 * nest_r:
+                raise ConfigError("layout: nest centres must be at least 4 nest radii apart")
         b = self.buildings
         flat = (b[:, 0] >= b[:, 2]) | (b[:, 1] >= b[:, 3])
         if flat.any() or (b < 0).any() or (b > side).any():
@@ -153,11 +189,16 @@ class Layout:
             inside = (rect_distance(o, b) < r).any(axis=1)
             if inside.any():
                 refuse(int(np.argmax(inside)), "overlaps a building")
-            if (rect_distance(np.array([self.nest_xy]), b) < nest_r).any():
-                raise ConfigError("layout: a building overlaps the nest")
-        in_nest = np.hypot(o[:, 0] - nx, o[:, 1] - ny) <= nest_r + r
+            if (rect_distance(nests, b) < nest_r).any():
+                raise ConfigError("layout: a building overlaps a nest")
+        in_nest = nearest_nest(o, nests)[0] <= nest_r + r
         if in_nest.any():
-            refuse(int(np.argmax(in_nest)), "lies in the nest")
+            refuse(int(np.argmax(in_nest)), "lies in a nest")
+        lanes = self.lanes
+        if len(lanes):
+            flat = (lanes[:, 0] >= lanes[:, 2]) | (lanes[:, 1] >= lanes[:, 3])
+            if flat.any() or (lanes < 0).any() or (lanes > side).any():
+                raise ConfigError("layout: every lane must be x0 < x1, y0 < y1 inside the arena")
 
     def same_as(self, other: Layout) -> bool:
         """True if every field is equal (arrays compared with ``np.array_equal``)."""
@@ -168,15 +209,16 @@ class Layout:
     def to_dict(self) -> dict:
         """Plain JSON-ready dict: scalars, and arrays as nested lists."""
         d = {f.name: getattr(self, f.name) for f in fields(self)}
-        for name in ("nest_xy", "buildings", "objects", "cluster_of"):
+        for name in ("nest_xy", "buildings", "objects", "cluster_of", "nests", "lanes"):
             d[name] = np.asarray(d[name]).tolist()
         return d
 
     @classmethod
     def from_dict(cls, d: dict) -> Layout:
-        """Inverse of :meth:`to_dict`; missing or unknown keys raise ConfigError."""
+        """Inverse of :meth:`to_dict`; missing or unknown keys raise ConfigError
+        (``nests`` and ``lanes`` may be missing)."""
         names = {f.name for f in fields(cls)}
-        if not isinstance(d, dict) or set(d) != names:
+        if not isinstance(d, dict) or not (names - {"nests", "lanes"} <= set(d) <= names):
             got = set(d) if isinstance(d, dict) else type(d).__name__
             raise ConfigError(f"layout needs exactly the keys {sorted(names)}, got {got}")
         return cls(**d)
@@ -206,6 +248,18 @@ class Layout:
         except OSError as e:
             raise ConfigError(f"cannot read layout file {path}: {e.strerror}") from None
         return cls.from_json(text)
+
+
+def nearest_nest(points: np.ndarray, nests: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(distance (N,) in m, index (N,)) of the nest centre ``(K, 2)`` nearest to each
+    point ``(N, 2)``."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    if len(nests) == 1:
+        return np.hypot(*(points - nests[0]).T), np.zeros(len(points), dtype=np.int64)
+    from scipy.spatial import cKDTree
+
+    dist, index = cKDTree(nests).query(points)
+    return dist, index.astype(np.int64)
 
 
 def rect_distance(points: np.ndarray, rects: np.ndarray) -> np.ndarray:

@@ -169,7 +169,7 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
 
 
 def render_report(
-    run_dir, manifests, tables, figures, learning, agree, skipped, sensitivity=None
+    run_dir, manifests, tables, figures, learning, agree, skipped, sensitivity=None, sections=()
 ) -> str:
     """The text of ``report.md``.
 
@@ -182,6 +182,7 @@ def render_report(
         agree: :func:`agreement` result.
         skipped: experiment or figure -> reason, for what could not be built.
         sensitivity: :func:`sensitivity_effects` of a sensitivity run, or None.
+        sections: markdown sections of other experiments (`ExperimentSpec.report`), last.
     """
     out = [f"# OPI-GA reproduction report\n\nRun directory: `{run_dir}`\n"]
     if manifests:
@@ -270,4 +271,5 @@ def render_report(
             "holds while its interval contains 0.\n"
         )
         out.append(sensitivity_markdown(sensitivity) + "\n")
+    out += list(sections)
     return "\n".join(out)

@@ -20,7 +20,7 @@ from .geometry import (
     clearance_grid,
     distance_to_obstacles,
     home_direction_codes,
-    home_direction_grid,
+    home_grids,
 )
 from .kernels import SpatialCapacity
 from .layouts import Layout
@@ -36,13 +36,14 @@ _GRID_CACHE: dict = {}
 
 
 def layout_grids(layout: Layout, cell_m: float, radius_m: float):
-    """(clearance (G, G), home direction (G, G, 2)) of a layout, cached.
+    """(clearance (G, G), home direction (G, G, 2), home nest (G, G)) of a layout, cached
+    (opiga_ti.geometry.home_grids).
 
-    Both depend only on the walls, buildings and nest, which key the cache.
+    They depend only on the walls, buildings and nests, which key the cache.
     """
     key = (
         layout.side_m,
-        tuple(layout.nest_xy),
+        layout.nests.tobytes(),
         layout.nest_radius_m,
         layout.buildings.tobytes(),
         cell_m,
@@ -52,19 +53,43 @@ def layout_grids(layout: Layout, cell_m: float, radius_m: float):
         if len(_GRID_CACHE) > 64:
             _GRID_CACHE.clear()
         clr = clearance_grid(layout, cell_m)
-        _GRID_CACHE[key] = (clr, home_direction_grid(layout, clr, cell_m, radius_m))
+        _GRID_CACHE[key] = (clr, *home_grids(layout, clr, cell_m, radius_m))
     return _GRID_CACHE[key]
 
 
+def _free(layout: Layout, pts: np.ndarray, radius: float) -> np.ndarray:
+    """Points at least radius + 1 cm from walls and buildings."""
+    return distance_to_obstacles(layout, pts[:, 0], pts[:, 1]) >= radius + 0.01
+
+
 def start_positions(layout: Layout, n: int, radius: float, gap: float) -> np.ndarray:
-    """(n, 2) float32 start points in hexagonal rings around the nest centre, `gap` (m)
-    between bodies, each at least radius + 1 cm from walls and buildings.
+    """(n, 2) float32 start points in hexagonal rings around the nests, `gap` (m) between
+    bodies, each at least radius + 1 cm from walls and buildings (cars start clear of
+    them: opiga_ti.traffic.start_cars). With K nests, robot i starts at nest i mod K.
 
     Raises:
         ConfigError: when n robots do not fit in the arena's free space.
     """
+    nests = layout.nests
+    if len(nests) == 1:
+        return _rings(layout, n, radius, gap, nests[0])
+    out = np.empty((n, 2), dtype=np.float32)
+    for k, centre in enumerate(nests[: min(n, len(nests))]):
+        out[k :: len(nests)] = _rings(layout, len(range(k, n, len(nests))), radius, gap, centre)
+    from scipy.spatial import cKDTree
+
+    if len(cKDTree(out).query_pairs(2.0 * radius + gap - 1e-6)):
+        raise ConfigError(
+            f"cannot place {n} robots round {len(nests)} nests in the {layout.env} arena:"
+            " the nests' start rings overlap"
+        )
+    return out
+
+
+def _rings(layout, n, radius, gap, centre) -> np.ndarray:
+    """(n, 2) float32 points in hexagonal rings round `centre` (see `start_positions`)."""
     spacing = 2.0 * radius + gap
-    cx, cy = layout.nest_xy
+    cx, cy = centre
     corners = np.array([(math.cos(math.pi / 3 * k), math.sin(math.pi / 3 * k)) for k in range(7)])
     placed, count, ring = [], 0, 0
     while count < n:
@@ -80,8 +105,7 @@ def start_positions(layout: Layout, n: int, radius: float, gap: float) -> np.nda
             pts = np.concatenate(
                 [corners[k] + f * (corners[k + 1] - corners[k]) for k in range(6)]
             ) * (ring * spacing) + [cx, cy]
-        free = distance_to_obstacles(layout, pts[:, 0], pts[:, 1]) >= radius + 0.01
-        pts = pts[free][: n - count]
+        pts = pts[_free(layout, pts, radius)][: n - count]
         placed.append(pts)
         count += len(pts)
         ring += 1
@@ -107,8 +131,7 @@ def spread_positions(layout: Layout, n: int, radius: float, gap: float) -> np.nd
             + 0.5
         ) * spacing
         pts = centres + rng.uniform(-slack / 2, slack / 2, centres.shape)
-        free = distance_to_obstacles(layout, pts[:, 0], pts[:, 1]) >= radius + 0.01
-        pts = pts[free]
+        pts = pts[_free(layout, pts, radius)]
         if len(pts) >= n:
             return pts[np.sort(rng.permutation(len(pts))[:n])].astype(np.float32)
     raise ConfigError(f"cannot spread {n} robots over the {layout.env} arena (side {side} m)")
@@ -125,6 +148,7 @@ class Scene:
     clr: list = field(default_factory=list)  # (G, G) per layout (grid scenes)
     nav: list = field(default_factory=list)  # per layout: (NG, NG, 2) grid, or spatial codes
     nav_cell_m: float = 1.0
+    nest_of: list = field(default_factory=list)  # per layout: (NG, NG) home nest, or None
     rects: BinnedIndex | None = None
     objects: SortedIndex | None = None
     robot_bins: int = 1
@@ -137,6 +161,11 @@ class Scene:
     @property
     def nav_n(self) -> int:
         return max((h.shape[0] for h in self.nav), default=1)
+
+    @property
+    def nests(self) -> int:
+        """The most nests of any layout."""
+        return max(len(lay.nests) for lay in self.layouts)
 
     def spatial_capacity(self) -> SpatialCapacity | None:
         if not self.spatial:
@@ -163,6 +192,7 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
     gap = config.robot.collision_distance_m + 0.01
     place = start_positions if config.start == "nest" else spread_positions
     starts = [place(lay, config.n_robots, r, gap) for lay in layouts]
+    multi = [len(lay.nests) > 1 for lay in layouts]
     if not use_spatial(config):
         grids = [layout_grids(lay, config.grid_cell_m, r) for lay in layouts]
         return Scene(
@@ -170,9 +200,10 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
             spatial=False,
             starts=starts,
             grid_n=grids[0][0].shape[0],
-            clr=[c for c, _ in grids],
-            nav=[h for _, h in grids],
+            clr=[c for c, _, _ in grids],
+            nav=[h for _, h, _ in grids],
             nav_cell_m=config.grid_cell_m,
+            nest_of=[k if m else None for (_, _, k), m in zip(grids, multi, strict=True)],
         )
     reach = max(config.robot.camera_range_m, config.robot.sensor_range_m)
     if reach > CLEAR_CAP_M:
@@ -182,12 +213,15 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
         )
     side = layouts[0].side_m
     nav_cell = max(config.grid_cell_m, side / NAV_MAX_CELLS)
-    nav = []
-    for lay in layouts:
-        if len(lay.buildings):
-            nav.append(home_direction_codes(layout_grids(lay, nav_cell, r)[1]))
+    nav, nest_of = [], []
+    for lay, m in zip(layouts, multi, strict=True):
+        if len(lay.buildings) or m:
+            _, home, nest = layout_grids(lay, nav_cell, r)
+            nav.append(home_direction_codes(home))
+            nest_of.append(nest if m else None)
         else:
             nav.append(np.full((1, 1), HOME_DIRECT, dtype=np.uint8))
+            nest_of.append(None)
     bins, cell = robot_cells(side, config.robot.interaction_reach_m)
     return Scene(
         layouts=layouts,
@@ -195,6 +229,7 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
         starts=starts,
         nav=nav,
         nav_cell_m=nav_cell,
+        nest_of=nest_of,
         rects=rect_index(layouts, BIN_M, CLEAR_CAP_M),
         # Half the larger of the camera and pickup ranges: a searching robot's scan box
         # (pickup disc and view) then spans about 3 x 4 bins, a third of the area of

@@ -21,7 +21,9 @@ from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
-from .tables import object_table, robot_table, trace_table, trial_table
+from .spatial import robot_cells
+from .tables import car_table, object_table, robot_table, trace_table, trial_table
+from .traffic import car_spacing, start_cars
 from .values import convert, seed_array
 
 codes = kernels.codes
@@ -44,6 +46,8 @@ class SimResult:
         robots: one row per (trial, robot).
         generations: OPI-GA per-robot, per-generation log, else None.
         trace: trial, robot, step, x, y, heading, state every `trace_every` steps, else None.
+        cars: with cars and a trace, trial, car, step, x, y (m), lane at the trace's
+            frames, else None.
         objects: one row per (trial, object): x, y (m), picked_step, dropped_step (-1: never),
             picked_by (robot id, -1).
         end_state: the controller's learned state per trial (for a follow-on run).
@@ -62,6 +66,7 @@ class SimResult:
     end_state: dict
     layouts: list
     timing: dict = field(default_factory=dict)
+    cars: pd.DataFrame | None = None
 
 
 def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, controller) -> None:
@@ -102,6 +107,16 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
     fp[codes.FP_NAV_CELL] = scene.nav_cell_m
     fp[codes.FP_CLEAR_CAP] = CLEAR_CAP_M
+    spec = config.layout
+    ip[codes.IP_CARS] = spec.cars
+    fp[codes.FP_CAR_RADIUS] = spec.car_radius_m
+    fp[codes.FP_CAR_STEP] = spec.car_speed_mps * dt
+    fp[codes.FP_CAR_SPACING] = car_spacing(spec.car_radius_m)
+    fp[codes.FP_CAR_REACH] = car_reach_m(config)
+    if scene.spatial and spec.cars:
+        bins, cell = robot_cells(layout.side_m, car_reach_m(config))
+        ip[codes.IP_CAR_BINS] = bins
+        fp[codes.FP_CAR_BIN_INV] = 1.0 / cell
     if scene.spatial:
         ip[codes.IP_RECT_BINS] = scene.rects.bins
         fp[codes.FP_RECT_BIN_INV] = 1.0 / scene.rects.bin_m
@@ -112,6 +127,14 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     controller.write_params(fp, ip, layout)
     world.fp.from_numpy(fp)
     world.ip.from_numpy(ip)
+
+
+def car_reach_m(config: SimConfig) -> float:
+    """Centre distance (m) under which a robot senses a car (kernels/traffic.py)."""
+    r = config.robot
+    return kernels.traffic.car_reach(
+        r.radius_m, r.sensor_range_m, r.camera_range_m, config.layout.car_radius_m
+    )
 
 
 def make_layouts(config: SimConfig, seeds: np.ndarray) -> list[Layout]:
@@ -148,6 +171,9 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         nav[k, :g, :g] = scene.nav[k]
     world.n_obj.from_numpy(n_obj)
     world.has_buildings.from_numpy(has_buildings)
+    _reset_nests(world, layouts, scene)
+    if world.has_cars:
+        _reset_cars(world, batch, layouts, scene, config)
     (world.nav_code if scene.spatial else world.nav).from_numpy(nav)
     world.home_steps.from_numpy(HOME_STEPS)
     if not scene.spatial:
@@ -206,6 +232,73 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     world.rid.from_numpy(rid)
 
 
+def _traffic_capacity(config: SimConfig, layouts, scene: Scene):
+    """The world's TrafficCapacity, or None without cars."""
+    if not config.layout.cars:
+        return None
+    bins = robot_cells(layouts[0].side_m, car_reach_m(config))[0] if scene.spatial else 1
+    lanes = max(len(lay.lanes) for lay in layouts)
+    return kernels.TrafficCapacity(_pow2(config.layout.cars), _pow2(lanes), bins)
+
+
+def _car_start_xy(batch: Batch) -> np.ndarray:
+    """(T, C, 2) the cars' places before the first step."""
+    from .traffic import lane_point
+
+    cars = batch.cars
+    lanes = np.stack([batch.layouts[k].lanes for k in batch.layout_index])
+    t = np.arange(batch.n_trials)[:, None]
+    return lane_point(lanes[t, cars["lane"]], cars["s"]).astype(np.float32)
+
+
+def _reset_nests(world, layouts, scene: Scene) -> None:
+    """Nest centres per layout and, with several nests, each homing cell's nest."""
+    nest = np.zeros(world.nest.shape + (2,), dtype=np.float32)
+    n_nests = np.zeros(world.n_nests.shape, dtype=np.int32)
+    nest_of = np.zeros(world.nest_of.shape, dtype=np.int32)
+    for k, layout in enumerate(layouts):
+        nest[k, : len(layout.nests)] = layout.nests
+        n_nests[k] = len(layout.nests)
+        if scene.nest_of[k] is not None:
+            g = scene.nest_of[k].shape[0]
+            nest_of[k, :g, :g] = scene.nest_of[k]
+    world.nest.from_numpy(nest)
+    world.n_nests.from_numpy(n_nests)
+    world.nest_of.from_numpy(nest_of)
+
+
+def _reset_cars(world, batch: Batch, layouts, scene: Scene, config: SimConfig) -> None:
+    """Lanes per layout and every trial's cars at step 0 (opiga_ti.traffic.start_cars)."""
+    lane = np.zeros(world.lane.shape + (4,), dtype=np.float32)
+    for k, layout in enumerate(layouts):
+        lane[k, : len(layout.lanes)] = layout.lanes
+    world.lane.from_numpy(lane)
+    T, C = batch.n_trials, config.layout.cars  # noqa: N806
+    cars = {name: np.zeros((T, C), np.int32) for name in ("lane", "direction", "ahead")}
+    cars["s"] = np.zeros((T, C))
+    for k, layout in enumerate(layouts):
+        mine = batch.layout_index == k
+        if mine.any():
+            clear = config.robot.radius_m + config.layout.car_radius_m + 0.005
+            part = start_cars(
+                layout.lanes, C, config.layout, batch.seeds[mine], scene.starts[k], clear
+            )
+            for name, value in part.items():
+                cars[name][mine] = value
+    for name, field_name in (
+        ("lane", "car_lane"),
+        ("direction", "car_dir"),
+        ("ahead", "car_ahead"),
+        ("s", "car_s"),
+    ):
+        f = getattr(world, field_name)
+        full = np.zeros(f.shape, dtype=np.float32 if name == "s" else np.int32)
+        full[:T, :C] = cars[name]
+        f.from_numpy(full)
+    world.car_stopped.fill(0)
+    batch.cars = cars
+
+
 def prepare(
     config: SimConfig,
     *,
@@ -252,6 +345,8 @@ def prepare(
         raise ConfigError("layout_index refers to a layout that was not given")
     if len({(lay.side_m, lay.nest_xy, lay.nest_radius_m) for lay in layouts}) > 1:
         raise ConfigError("layouts batched together must share arena side and nest")
+    if config.layout.cars and any(len(lay.lanes) == 0 for lay in layouts):
+        raise ConfigError("layout.cars needs a city: only the urban environment has streets")
     if learning_time_s is None:
         learning_time_s = np.full(config.n_trials, config.learning_time)
     learning_time_s = np.asarray(learning_time_s, dtype=np.float64)
@@ -268,6 +363,8 @@ def prepare(
         scene.grid_capacity,
         scene.spatial_capacity(),
         controller.fields(),
+        _pow2(scene.nests),
+        _traffic_capacity(config, layouts, scene),
     )
     world = get_world(capacity)
     batch = Batch(world, config, seeds)
@@ -340,13 +437,16 @@ def simulate(
     if reorder:
         sync |= set(range(config.reorder_every, n_steps, config.reorder_every))
     sync = sorted(s for s in sync if 0 < s < n_steps) + [n_steps]
-    frames = []
+    frames, car_frames = [], []
 
     def capture(step):
         dirv = batch.get("dirv")
         frames.append(
             (step, batch.get("pos"), np.arctan2(dirv[..., 1], dirv[..., 0]), batch.get("state"))
         )
+        if world.has_cars:
+            pos = world.car_pos.to_numpy()[: batch.n_trials, : config.layout.cars]
+            car_frames.append((step, pos if step else _car_start_xy(batch)))
 
     kernel_s = 0.0
     t_start = time.perf_counter()
@@ -380,6 +480,9 @@ def simulate(
 
     robots = robot_table(batch, config)
     trials = trial_table(robots, batch, config, layouts)
+    if world.has_cars:
+        stopped = world.car_stopped.to_numpy()[: batch.n_trials, : config.layout.cars]
+        trials["car_stop_s"] = stopped.sum(axis=1) * config.dt_s
     return SimResult(
         trials=trials,
         robots=robots,
@@ -388,6 +491,7 @@ def simulate(
         objects=object_table(batch, layouts),
         end_state=controller.export_state(batch),
         layouts=layouts,
+        cars=car_table(car_frames, batch) if car_frames else None,
         timing={
             "kernel_s": kernel_s,
             "python_s": total_s - kernel_s,

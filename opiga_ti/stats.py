@@ -15,7 +15,11 @@ from scipy import stats
 METRICS = {"collected": 1, "time_to_half_s": -1}  # +1: higher is better, -1: lower is better
 
 
-METRIC_TITLES = {"collected": "objects collected", "time_to_half_s": "time to half (s)"}
+METRIC_TITLES = {
+    "collected": "objects collected",
+    "time_to_half_s": "time to half (s)",
+    "collisions": "collisions",
+}
 
 
 ALPHA = 0.05

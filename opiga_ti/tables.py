@@ -102,5 +102,22 @@ def object_table(batch: Batch, layouts) -> pd.DataFrame:
             "picked_step": batch.get_objects("pick_step")[trial, obj],
             "dropped_step": batch.get_objects("drop_step")[trial, obj],
             "picked_by": batch.get_objects("taken_by")[trial, obj],
+            "dropped_nest": batch.get_objects("drop_nest")[trial, obj],
+        }
+    )
+
+
+def car_table(frames, batch: Batch) -> pd.DataFrame:
+    """Long table of the cars at the trace frames: trial, car, step, x, y (m), lane."""
+    T, C = batch.cars["lane"].shape  # noqa: N806
+    t_idx, c_idx = np.meshgrid(np.arange(T), np.arange(C), indexing="ij")
+    return pd.DataFrame(
+        {
+            "trial": np.tile(t_idx.ravel(), len(frames)).astype(np.int32),
+            "car": np.tile(c_idx.ravel(), len(frames)).astype(np.int32),
+            "step": np.repeat([f[0] for f in frames], T * C).astype(np.int32),
+            "x": np.concatenate([f[1][..., 0].ravel() for f in frames]),
+            "y": np.concatenate([f[1][..., 1].ravel() for f in frames]),
+            "lane": np.tile(batch.cars["lane"].ravel(), len(frames)).astype(np.int32),
         }
     )

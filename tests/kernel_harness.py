@@ -1,6 +1,15 @@
 """Test kernels that call the in-kernel controller functions on a prepared world."""
 
-from opiga_ti.kernels import ctrl_las, ctrl_levy, ctrl_opiga, ctrl_scaam, sensing, steering
+from opiga_ti.kernels import (
+    codes,
+    ctrl_las,
+    ctrl_levy,
+    ctrl_opiga,
+    ctrl_scaam,
+    sensing,
+    steering,
+    traffic,
+)
 from opiga_ti.kernels.backend import ti
 
 
@@ -66,3 +75,19 @@ def scaam_mark_and_evaporate(w: ti.template(), n: ti.i32, mark: ti.i32, evaporat
     if mark == 1:
         for i in range(n):
             ctrl_scaam._func_scaam_mark(w, 0, i, 0)
+
+
+@ti.kernel
+def sense_robot0(w: ti.template()):
+    """Robot 0 of trial 0 senses walls, buildings and cars: readings into `reading`, the
+    body gap into `gap`."""
+    p, d_f, rd, gap = sensing._func_sense_begin(w, 0, 0, 0)
+    for k in ti.static(range(3)):
+        w.reading[0, 0, k] = rd[k]
+    w.gap[0, 0] = gap
+
+
+@ti.kernel
+def file_cars(w: ti.template()):
+    """Trial 0's cars into the car cells (spatial worlds), from `car_pos`."""
+    traffic._func_file_cars(w, 0, w.ip[codes.IP_CARS])

@@ -188,6 +188,9 @@ def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
     assert side[150] == pytest.approx(2.0 * np.sqrt(10))
     objects = trials.groupby("population")["objects"].first()
     assert objects[150] == 200
+    # Each population with one nest and with a nest per 4 m^2 (3 x 3 in a 6.3 m arena).
+    nests = trials.groupby("population")["layout_nests_per_side"].unique()
+    assert sorted(nests[15]) == [1] and sorted(nests[150]) == [1, 3]
     timing = pd.read_parquet(out / "scaling" / "timing.parquet")
     assert (timing["throughput_robot_steps_per_s"] > 0).all()
     assert "throughput_robot_steps_per_s" not in trials

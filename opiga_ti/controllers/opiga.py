@@ -8,7 +8,9 @@ every robot of every trial at once, at each learning-time boundary:
 
 - chromosome: four genes, each its own bit string (speed, reward, penalty,
   encounter threshold; paper Table 1 ranges), uniform random initial bits;
-- fitness F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0), as printed;
+- fitness F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0), as printed; with
+  `opiga.fitness = "collective"`, c_g is replaced by the trial's mean C_team / N
+  (deliveries of all its N robots this generation), e_g stays the robot's own;
 - the mate is the fittest robot met this generation that was fitter than the
   robot at the encounter (kept by the kernels); none -> its own chromosome;
 - per-gene single-point crossover, the first child (own bits before the cut,
@@ -24,7 +26,7 @@ import pandas as pd
 
 from ..config import OpigaConfig, steps
 from ..kernels import codes
-from ..kernels.ctrl_opiga import FIELDS, OPIGA
+from ..kernels.ctrl_opiga import FIELDS, OPIGA, OPIGA_COLLECTIVE, TEAM_FIELDS
 from ..rng import uniform
 from .base import Controller
 
@@ -75,6 +77,22 @@ def fitness(c_g: np.ndarray, e_g: np.ndarray, a1: float = 2.0, a2: float = 1.0) 
     return a1 * c_g + np.where(e_g != 0, a2 / np.where(e_g != 0, e_g, 1.0), 0.0)
 
 
+def collective_fitness(
+    c_g: np.ndarray, e_g: np.ndarray, a1: float = 2.0, a2: float = 1.0
+) -> np.ndarray:
+    """F = a1 C_team / N + a2 / e_g if e_g != 0 else a1 C_team / N (`opiga.fitness =
+    "collective"`): `fitness` with each robot's c_g replaced by its trial's mean.
+
+    Args:
+        c_g, e_g: (T, N) deliveries and collisions of each robot this generation.
+    Returns:
+        (T, N) float64; with N = 1, exactly `fitness(c_g, e_g, a1, a2)`.
+    """
+    c_g = np.asarray(c_g, dtype=np.float64)
+    team = np.broadcast_to(c_g.sum(axis=-1, keepdims=True) / c_g.shape[-1], c_g.shape)
+    return fitness(team, e_g, a1, a2)
+
+
 def crossover_first_child(own: np.ndarray, mate: np.ndarray, cut: np.ndarray) -> np.ndarray:
     """Own bits before the cut, the mate's from the cut on.
 
@@ -109,12 +127,14 @@ class OpiGA(Controller):
     name = "opiga"
     title = "OPI-GA"
     colour = "#d62728"
-    kernel = OPIGA
+    kernel = OPIGA  # the individual fitness; an instance may use OPIGA_COLLECTIVE
     settings = OpigaConfig
     state_keys = ("speed", "reward", "penalty", "threshold", "pmf", "succ")
 
     def __init__(self, config):
         super().__init__(config)
+        self.collective = config.opiga.fitness == "collective"
+        self.kernel = OPIGA_COLLECTIVE if self.collective else OPIGA
         self.bits_per_gene = gene_bits(config)
         self.max_per_gene = gene_max(config)
         self.generation_steps = np.ones(1, dtype=np.int64)  # per trial, set by start()
@@ -123,7 +143,7 @@ class OpiGA(Controller):
         self._log: list[pd.DataFrame] = []
 
     def fields(self):
-        return FIELDS
+        return FIELDS + TEAM_FIELDS if self.collective else FIELDS
 
     def write_params(self, fp, ip, layout):
         g = self.config.opiga
@@ -141,7 +161,8 @@ class OpiGA(Controller):
         return uniform(seeds, robots, counter, streams)
 
     def _apply_genes(self, batch, trials: np.ndarray) -> None:
-        """Decoded genes drive speed, energy and threshold from now on (where `trials`)."""
+        """Decoded genes drive speed, energy and threshold from now on, and the
+        generation's counts restart (where `trials`, bool (T,))."""
         v = {g: decode(self.bits[g], 0.0, self.max_per_gene[g]) for g in GENES}
         top = self.config.robot.top_speed_mps
         speed_max = self.max_per_gene["speed"] or 1.0
@@ -164,6 +185,8 @@ class OpiGA(Controller):
                 batch.set(name, value)
             else:
                 batch.set(name, np.where(mask, value, batch.get(name)))
+        if self.collective:
+            batch.set_trial("team_c_g", np.where(trials, 0, batch.get_trial("team_c_g")))
 
     def start(self, batch, initial_state):
         self.check_state(initial_state, batch)
@@ -185,6 +208,8 @@ class OpiGA(Controller):
         batch.set("pmf", pmf)
         batch.set("succ", succ)
         batch.set("found", succ.sum(axis=-1))
+        if self.collective:
+            batch.set_trial("team_n", batch.n_robots)
         self._apply_genes(batch, np.ones(batch.n_trials, dtype=bool))
 
     def sync_steps(self, n_steps):
@@ -212,8 +237,9 @@ class OpiGA(Controller):
         }
         for k in GENES:
             frame[f"gene_{k}"] = decoded[k].ravel()
+        score = collective_fitness if self.collective else fitness
         frame.update(
-            fitness=fitness(c_g, e_g, g.alpha_collect, g.alpha_collision).ravel(),
+            fitness=score(c_g, e_g, g.alpha_collect, g.alpha_collision).ravel(),
             c_g=c_g.ravel(),
             e_g=e_g.ravel(),
             encounters=get("enc_g").ravel(),

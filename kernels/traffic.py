@@ -1,0 +1,209 @@
+"""Cars (opiga_ti.traffic): their step, and what robots sense of them.
+
+Once per trial at the start of every step, before any robot senses, `_func_cars_step`
+moves each car `FP_CAR_STEP` along its lane unless that would bring it within
+`FP_CAR_SPACING` (arc length) of the car ahead on its lane or within a body of a
+robot; both tests read positions from before the step's moves (the car ahead only
+ever moves forward), so the order of the cars does not matter and no car ever
+overlaps a robot or another car. Robots then see the cars as discs: rays, contact
+(a collision), the camera's line of sight, and the move test (`_func_car_free`).
+
+Cars a robot may reach are listed in `car_snap`: every car of the trial in grid
+worlds; in spatial worlds the cars sorted by car cell (a counting sort after the
+move, cells at least twice `FP_CAR_REACH` wide), read through the 2 x 2 cells nearest
+the robot.
+"""
+
+from .backend import ti
+from .codes import (
+    FP_CAR_BIN_INV,
+    FP_CAR_RADIUS,
+    FP_CAR_REACH,
+    FP_CAR_SPACING,
+    FP_CAR_STEP,
+    FP_RADIUS,
+    FP_ROBOT_BIN_INV,
+    FP_SENSOR_RANGE,
+    IP_CAR_BINS,
+    IP_CARS,
+    IP_ROBOT_BINS,
+)
+from .geometry import _func_bin, _func_block_runs, _func_ray_circle
+
+
+@ti.func
+def _func_lane_point(w: ti.template(), lay, lane, s):
+    """Position (m) at arc length s (m, in [0, perimeter)) on a lane, counter-clockwise
+    from its lower left corner (opiga_ti.traffic.lane_point)."""
+    r = w.lane[lay, lane]
+    wd = r[2] - r[0]
+    ht = r[3] - r[1]
+    p = ti.Vector([r[0], r[3] - (s - 2.0 * wd - ht)])
+    if s < wd:
+        p = ti.Vector([r[0] + s, r[1]])
+    elif s < wd + ht:
+        p = ti.Vector([r[2], r[1] + (s - wd)])
+    elif s < 2.0 * wd + ht:
+        p = ti.Vector([r[2] - (s - wd - ht), r[3]])
+    return p
+
+
+@ti.func
+def _func_perimeter(w: ti.template(), lay, lane):
+    r = w.lane[lay, lane]
+    return 2.0 * ((r[2] - r[0]) + (r[3] - r[1]))
+
+
+@ti.func
+def _func_robot_near(w: ti.template(), t, n, q, bound, cells: ti.template()):
+    """1 if a robot's centre lies within `bound` (m) of q: with `cells`, from the robot
+    cell list's snapshot (filed this step, before any robot moved), else all n robots."""
+    near = 0
+    b2 = bound * bound
+    if ti.static(cells):
+        f0, c0, f1, c1 = _func_block_runs(
+            w.cell_start, t, q, w.fp[FP_ROBOT_BIN_INV], w.ip[IP_ROBOT_BINS]
+        )
+        for k in range(c0 + c1):
+            s = f0 + k if k < c0 else f1 + k - c0
+            dv = w.snap_pos[t, s] - q
+            if dv.dot(dv) < b2:
+                near = 1
+    else:
+        for j in range(n):
+            dv = w.pos[t, j] - q
+            if dv.dot(dv) < b2:
+                near = 1
+    return near
+
+
+@ti.func
+def _func_cars_step(w: ti.template(), t, n, cells: ti.template()):
+    """Move trial t's cars one step (module docstring), then list them for the robots.
+    `cells`: the robots were filed into the cell list this step (spatial per-step runs)."""
+    lay = w.layout_of[t]
+    n_cars = w.ip[IP_CARS]
+    bound = w.fp[FP_RADIUS] + w.fp[FP_CAR_RADIUS]
+    for c in range(n_cars):
+        lane = w.car_lane[t, c]
+        per = _func_perimeter(w, lay, lane)
+        s = w.car_s[t, c]
+        fwd = ti.cast(w.car_dir[t, c], ti.f32)
+        nxt = s + fwd * w.fp[FP_CAR_STEP]
+        nxt = nxt - per if nxt >= per else (nxt + per if nxt < 0.0 else nxt)
+        go = 1
+        ahead = w.car_ahead[t, c]
+        if ahead != c:
+            gap = (w.car_s[t, ahead] - nxt) * fwd
+            gap = gap + per if gap < 0.0 else gap
+            if gap < w.fp[FP_CAR_SPACING]:
+                go = 0
+        if go == 1:
+            if _func_robot_near(w, t, n, _func_lane_point(w, lay, lane, nxt), bound, cells) == 1:
+                go = 0
+        w.car_next[t, c] = nxt if go == 1 else s
+        w.car_stopped[t, c] += 1 - go
+    for c in range(n_cars):
+        w.car_s[t, c] = w.car_next[t, c]
+        w.car_pos[t, c] = _func_lane_point(w, lay, w.car_lane[t, c], w.car_next[t, c])
+    if ti.static(w.spatial):
+        _func_file_cars(w, t, n_cars)
+    else:
+        for c in range(n_cars):
+            w.car_snap[t, c] = w.car_pos[t, c]
+
+
+@ti.func
+def _func_file_cars(w: ti.template(), t, n_cars):
+    """Counting sort of trial t's cars into car cells: `car_start`, `car_snap`."""
+    bins = w.ip[IP_CAR_BINS]
+    n_cells = bins * bins
+    for k in range(n_cells + 1):
+        w.car_start[t, k] = 0
+    for c in range(n_cars):
+        bx, by = _func_bin(w.car_pos[t, c], w.fp[FP_CAR_BIN_INV], bins)
+        cell = bx * bins + by
+        w.car_cell[t, c] = cell
+        w.car_start[t, cell + 1] = w.car_start[t, cell + 1] + 1
+    for k in range(n_cells):
+        w.car_start[t, k + 1] = w.car_start[t, k + 1] + w.car_start[t, k]
+    for c in range(n_cars):
+        cell = w.car_cell[t, c]
+        slot = w.car_start[t, cell]
+        w.car_snap[t, slot] = w.car_pos[t, c]
+        w.car_start[t, cell] = slot + 1
+    for k in range(n_cells):  # each start moved to its cell's end: shift back by one cell
+        w.car_start[t, n_cells - k] = w.car_start[t, n_cells - k - 1]
+    w.car_start[t, 0] = 0
+
+
+@ti.func
+def _func_car_runs(w: ti.template(), t, p):
+    """(first0, count0, first1, count1): the runs of `car_snap` that hold every car within
+    FP_CAR_REACH of p."""
+    f0, c0, f1, c1 = 0, w.ip[IP_CARS], 0, 0
+    if ti.static(w.spatial):
+        f0, c0, f1, c1 = _func_block_runs(
+            w.car_start, t, p, w.fp[FP_CAR_BIN_INV], w.ip[IP_CAR_BINS]
+        )
+    return f0, c0, f1, c1
+
+
+@ti.func
+def _func_sense_cars(w: ti.template(), t, p, o_l, o_f, o_r, d_f, d_l, d_r, rd, gap):
+    """A robot at p (rays from o_* along d_*) against the cars: readings rd (m) and the
+    body gap (m, to the nearest car surface), each lowered where a car is nearer."""
+    reach = w.fp[FP_CAR_REACH]
+    r_car = w.fp[FP_CAR_RADIUS]
+    srange = w.fp[FP_SENSOR_RANGE]
+    radius = w.fp[FP_RADIUS]
+    f0, c0, f1, c1 = _func_car_runs(w, t, p)
+    for k in range(c0 + c1):
+        q = w.car_snap[t, f0 + k if k < c0 else f1 + k - c0]
+        dv = q - p
+        d2 = dv.dot(dv)
+        if d2 < reach * reach:
+            gap = ti.min(gap, ti.sqrt(d2) - radius - r_car)
+            if (q - o_f).dot(d_f) > -radius - r_car:
+                rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, r_car, srange))
+                rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, r_car, srange))
+                rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, r_car, srange))
+    return rd, gap
+
+
+@ti.func
+def _func_car_free(w: ti.template(), t, p):
+    """1 if a robot centred at p overlaps no car."""
+    bound = w.fp[FP_RADIUS] + w.fp[FP_CAR_RADIUS]
+    free = 1
+    f0, c0, f1, c1 = _func_car_runs(w, t, p)
+    for k in range(c0 + c1):
+        dv = w.car_snap[t, f0 + k if k < c0 else f1 + k - c0] - p
+        if dv.dot(dv) < bound * bound:
+            free = 0
+    return free
+
+
+@ti.func
+def _func_cars_clear(w: ti.template(), t, p, q):
+    """1 if no car disc crosses the segment p -> q (q within FP_CAR_REACH of p)."""
+    r_car = w.fp[FP_CAR_RADIUS]
+    clear = 1
+    dv = q - p
+    length2 = dv.dot(dv)
+    f0, c0, f1, c1 = _func_car_runs(w, t, p)
+    for k in range(c0 + c1):
+        c = w.car_snap[t, f0 + k if k < c0 else f1 + k - c0]
+        u = 0.0
+        if length2 > 0.0:
+            u = ti.min(ti.max((c - p).dot(dv) / length2, 0.0), 1.0)
+        e = p + u * dv - c
+        if e.dot(e) < r_car * r_car:
+            clear = 0
+    return clear
+
+
+def car_reach(robot_radius: float, sensor_range: float, camera_range: float, car_radius: float):
+    """Centre distance (m) under which a robot can sense a car: a ray's end, the camera's
+    line of sight to an object in range, or a body contact."""
+    return max(robot_radius + sensor_range, camera_range) + car_radius

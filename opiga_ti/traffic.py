@@ -1,0 +1,150 @@
+"""Cars in the city: lanes round the blocks, and where each trial's cars start.
+
+A lane is the boundary of a rectangle a quarter street outside one city block, so
+the two lanes of a street run a quarter street either side of its centre line (half a
+street apart) and a lane keeps a quarter street from every building of the city. Each
+car drives round one lane, the same way as the other cars of that lane, at
+``car_speed_mps``; with ``car_radius_m`` under a quarter street, cars of different
+lanes never touch and no car touches a building.
+
+A car's place on its lane is its arc length s in [0, perimeter) from the lane's lower
+left corner, counter-clockwise. Cars are dealt to lanes round-robin over a seeded
+permutation of the lanes, spaced evenly round each lane from a seeded offset (drawn
+again while a car would sit on a robot's start), and each lane's direction is seeded:
+all from the trial seed. A car then stops for a step when
+its next place would come within a body of a robot or within `car_spacing` of the car
+ahead on its lane (kernels/traffic.py), so it never overlaps either.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .errors import ConfigError
+from .layouts import LayoutSpec
+from .rng import uniform
+
+CAR_GAP_M = 0.01  # clearance kept between cars of one lane beyond their bodies
+_S_LANES, _S_OFFSET, _S_DIRECTION = 700, 701, 702  # random streams (per trial)
+_OFFSET_TRIES = 64
+
+
+def urban_lanes(spec: LayoutSpec) -> np.ndarray:
+    """(B^2, 4) lane rectangles ``x0, y0, x1, y1`` (m), one round each block of the city."""
+    n, street = spec.blocks_per_side, spec.street_width_m
+    pitch = spec.side_m / n
+    lo = np.arange(n) * pitch + street / 2 - street / 4
+    hi = (np.arange(n) + 1) * pitch - street / 2 + street / 4
+    bx, by = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    return np.stack([lo[bx], lo[by], hi[bx], hi[by]], axis=-1).reshape(-1, 4)
+
+
+def car_spacing(radius_m: float) -> float:
+    """Least arc length (m) between cars of one lane: two bodies and `CAR_GAP_M` apart even
+    across a corner, where the straight distance is at least the arc over sqrt(2)."""
+    return math.sqrt(2.0) * (2.0 * radius_m + CAR_GAP_M)
+
+
+def perimeters(lanes: np.ndarray) -> np.ndarray:
+    """(R,) lane perimeters (m)."""
+    return 2.0 * ((lanes[:, 2] - lanes[:, 0]) + (lanes[:, 3] - lanes[:, 1]))
+
+
+def lane_point(r: np.ndarray, s: np.ndarray) -> np.ndarray:
+    """(..., 2) positions (m) at arc length s (...) (m) on lanes r (..., 4), counter-clockwise
+    from the lower left corner; the numpy twin of the kernels' `_func_lane_point`."""
+    w, h = r[..., 2] - r[..., 0], r[..., 3] - r[..., 1]
+    s = np.mod(s, 2 * (w + h))
+    x = np.select(
+        [s < w, s < w + h, s < 2 * w + h],
+        [r[..., 0] + s, r[..., 2], r[..., 2] - (s - w - h)],
+        r[..., 0],
+    )
+    y = np.select(
+        [s < w, s < w + h, s < 2 * w + h],
+        [r[..., 1], r[..., 1] + (s - w), r[..., 3]],
+        r[..., 3] - (s - 2 * w - h),
+    )
+    return np.stack([x, y], axis=-1)
+
+
+def start_cars(
+    lanes: np.ndarray,
+    n_cars: int,
+    spec: LayoutSpec,
+    seeds: np.ndarray,
+    robots: np.ndarray,
+    clear_m: float,
+):
+    """Each trial's cars at step 0, each at least `clear_m` from every robot's start.
+
+    Args:
+        lanes: (R, 4) the layout's lanes.
+        n_cars: cars per trial.
+        spec: the layout settings (car radius).
+        seeds: (T,) trial seeds.
+        robots: (N, 2) the robots' start points (m), the same in every trial.
+        clear_m: least centre distance (m) from a car to a robot at the start.
+
+    Returns:
+        dict of (T, C) arrays: ``lane`` (int32), ``s`` (arc length, m, float64),
+        ``direction`` (+1 counter-clockwise, -1 clockwise; int32) and ``ahead`` (the
+        index of the next car on the same lane in its direction; itself when alone).
+
+    Raises:
+        ConfigError: no lanes, more cars than a lane holds at `car_spacing`, or no offset
+            in `_OFFSET_TRIES` keeps a lane's cars off the robots.
+    """
+    T, C, R = len(seeds), n_cars, len(lanes)  # noqa: N806
+    if C and R == 0:
+        raise ConfigError("layout.cars needs a city: only the urban environment has streets")
+    seeds = np.asarray(seeds, dtype=np.uint32)
+    per = perimeters(lanes)
+    order = np.argsort(uniform(seeds[:, None], 0, np.arange(R)[None, :], _S_LANES), axis=1)
+    lane = order[:, np.arange(C) % R]
+    rank = np.broadcast_to(np.arange(C) // R, (T, C))
+    on_lane = (C - 1 - np.arange(C) % R) // R + 1  # cars sharing each car's lane
+    need = car_spacing(spec.car_radius_m)
+    if C and (per[lane] / on_lane < need).any():
+        raise ConfigError(
+            f"{C} cars do not fit the city's lanes at {need:.3f} m apart; use fewer or smaller"
+        )
+    s = np.zeros((T, C))
+    todo = np.ones((T, C), dtype=bool)
+    for k in range(_OFFSET_TRIES):  # a fresh offset for the lanes whose cars hit a robot
+        offset = uniform(seeds[:, None], k, lane, _S_OFFSET) * per[lane]
+        s = np.where(todo, np.mod(offset + per[lane] * rank / on_lane, per[lane]), s)
+        xy = lane_point(lanes[lane], s)
+        near = nearest_distance(xy.reshape(-1, 2), robots).reshape(T, C) < clear_m
+        hit = np.zeros((T, R), dtype=bool)
+        np.logical_or.at(hit, (np.arange(T)[:, None].repeat(C, 1), lane), near)
+        todo = hit[np.arange(T)[:, None], lane]
+        if not todo.any():
+            break
+    else:
+        raise ConfigError(f"no start for {C} cars keeps them {clear_m:g} m from the robots' starts")
+    direction = np.where(uniform(seeds[:, None], 0, lane, _S_DIRECTION) < 0.5, 1, -1)
+    # The car ahead: on the same lane, the next in the lane's direction (cars keep order).
+    ahead = np.tile(np.arange(C), (T, 1))
+    for t in range(T):
+        for r in np.unique(lane[t]):
+            members = np.flatnonzero(lane[t] == r)
+            ring = members[np.argsort(s[t, members] * direction[t, members[0]], kind="stable")]
+            ahead[t, ring] = np.roll(ring, -1)
+    return {
+        "lane": lane.astype(np.int32),
+        "s": s,
+        "direction": direction.astype(np.int32),
+        "ahead": ahead.astype(np.int32),
+    }
+
+
+def nearest_distance(points: np.ndarray, others: np.ndarray) -> np.ndarray:
+    """(P,) distance (m) from each point (P, 2) to the nearest of `others` (M, 2)."""
+    if len(others) == 0:
+        return np.full(len(points), np.inf)
+    from scipy.spatial import cKDTree
+
+    return cKDTree(others).query(points)[0]

@@ -1,0 +1,189 @@
+"""The paper's future work: several nests, cars on the city's streets, and the traffic and
+fitness experiments (collective fitness itself: test_collective_fitness.py)."""
+
+import dataclasses
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial import cKDTree
+
+from opiga_ti import SimConfig
+from opiga_ti.arenas import generate
+from opiga_ti.cli import run_cli
+from opiga_ti.errors import ConfigError
+from opiga_ti.figures import build_all
+from opiga_ti.layouts import LayoutSpec, nearest_nest, rect_distance
+from opiga_ti.simulator import prepare, simulate
+from opiga_ti.sweep import main as sweep_main
+from opiga_ti.traffic import car_spacing, lane_point, urban_lanes
+
+from . import kernel_harness
+from .helpers import assert_objects_conserved
+
+FOUR_NESTS = LayoutSpec(side_m=4.0, n_objects=60, nests_per_side=2)
+WIDE_CITY = dataclasses.replace(FOUR_NESTS, blocks_per_side=4, street_width_m=0.6)
+TABLES = ("trials", "robots", "objects", "trace", "cars")
+
+
+def _same(a, b) -> None:
+    for name in TABLES:
+        x, y = getattr(a, name), getattr(b, name)
+        if x is None:
+            assert y is None
+            continue
+        pd.testing.assert_frame_equal(x.reset_index(drop=True), y[x.columns].reset_index(drop=True))
+
+
+def _drops(result):
+    """Delivered objects with the delivering robot's centre at the drop."""
+    o = result.objects
+    d = o[o["dropped_step"] >= 0]
+    trace = result.trace.set_index(["trial", "step", "robot"])
+    at = list(zip(d["trial"], d["dropped_step"] + 1, d["picked_by"], strict=True))
+    return d, trace.loc[at, ["x", "y"]].to_numpy()
+
+
+def test_nests_lie_on_a_grid_and_leave_out_buildings():
+    assert generate("rn", 11, FOUR_NESTS).nests.tolist() == [[1, 1], [1, 3], [3, 1], [3, 3]]
+    assert generate("rn", 11).nests.tolist() == [[1.0, 1.0]]  # one nest: the centre
+    city = generate("urban", 11, dataclasses.replace(FOUR_NESTS, nests_per_side=3))
+    assert 0 < len(city.nests) < 9  # tile centres on buildings are left out
+    assert rect_distance(city.nests, city.buildings).min() >= city.nest_radius_m
+    assert nearest_nest(city.objects, city.nests)[0].min() > city.nest_radius_m
+
+
+@pytest.mark.parametrize("env", ["rn", "urban"])
+@pytest.mark.parametrize("world", ["grid", "spatial"])
+def test_every_delivery_is_into_a_nest_and_the_nearest_one(env, world):
+    kw = {"schedule": "per_step", "spatial": "on"} if world == "spatial" else {}
+    config = SimConfig(
+        env=env, algorithm="crw", n_robots=12, n_trials=2, duration_s=30.0, trace_every=1,
+        layout=WIDE_CITY if env == "urban" else FOUR_NESTS, **kw,
+    )  # fmt: skip
+    result = simulate(config)
+    layout = result.layouts[0]
+    drops, at = _drops(result)
+    dist, nest = nearest_nest(at, layout.nests)
+    assert len(drops) > 20 and len(set(nest)) == len(layout.nests)
+    assert (dist < layout.nest_radius_m + 1e-5).all()  # into a nest ...
+    assert (nest == drops["dropped_nest"]).all()  # ... the one the table names
+    if env == "rn":  # unobstructed: the nest nearest the pickup, away from Voronoi edges
+        d2, k2 = cKDTree(layout.nests).query(drops[["x", "y"]].to_numpy(), k=2)
+        clear = d2[:, 1] - d2[:, 0] > 0.5
+        assert clear.sum() > 10 and (k2[clear, 0] == drops["dropped_nest"][clear]).all()
+    assert_objects_conserved(result.trials)
+
+
+def test_robots_start_round_every_nest():
+    config = SimConfig(env="rn", n_robots=8, n_trials=1, duration_s=1.0, layout=FOUR_NESTS)
+    batch, _ = prepare(config)
+    pos = batch.get("pos")[0]
+    assert (nearest_nest(pos, batch.layouts[0].nests)[1] == np.arange(8) % 4).all()
+
+
+def test_lanes_keep_off_buildings_and_each_other():
+    spec = LayoutSpec(cars=1)
+    city = generate("urban", 11, spec)
+    lanes = city.lanes
+    assert np.array_equal(lanes, urban_lanes(spec)) and len(lanes) == 9
+    s = (
+        np.linspace(0.0, 1.0, 400)[:, None]
+        * 2
+        * ((lanes[:, 2] - lanes[:, 0]) + (lanes[:, 3] - lanes[:, 1]))
+    )
+    points = lane_point(np.broadcast_to(lanes, s.shape + (4,)), s).reshape(-1, 2)
+    assert rect_distance(points, city.buildings).min() >= spec.street_width_m / 4 - 1e-9
+    lane_of = np.broadcast_to(np.arange(len(lanes)), s.shape).ravel()
+    pairs = cKDTree(points).query_pairs(spec.street_width_m / 2 - 1e-6, output_type="ndarray")
+    assert (lane_of[pairs[:, 0]] == lane_of[pairs[:, 1]]).all()  # other lanes are half a street off
+
+
+@pytest.mark.parametrize("world", ["grid", "spatial"])
+def test_cars_keep_to_their_lanes_and_off_robots_in_both_schedules(world):
+    kw = {"spatial": "on"} if world == "spatial" else {}
+    config = SimConfig(
+        env="urban", algorithm="crw", n_robots=15, n_trials=2, duration_s=20.0, trace_every=1,
+        layout=LayoutSpec(cars=12), **kw,
+    )  # fmt: skip
+    fused = simulate(config.replace(schedule="fused"))
+    per_step = simulate(config.replace(schedule="per_step"))
+    _same(fused, per_step)
+    layout, cars, trace = fused.layouts[0], fused.cars, fused.trace
+    r_car, r_robot = config.layout.car_radius_m, config.robot.radius_m
+    assert rect_distance(cars[["x", "y"]].to_numpy(), layout.buildings).min() >= r_car
+    gaps = []
+    for _, frame in cars.groupby(["trial", "step"]):
+        xy = frame[["x", "y"]].to_numpy()
+        gaps.append(np.sort(cKDTree(xy).query(xy, k=2)[0][:, 1])[0])
+    assert min(gaps) >= 2 * r_car  # cars never overlap each other
+    both = trace.merge(cars, on=["trial", "step"], suffixes=("_robot", "_car"))
+    apart = np.hypot(both["x_robot"] - both["x_car"], both["y_robot"] - both["y_car"])
+    assert apart.min() >= r_robot + r_car - 1e-5  # ... nor a robot
+    moved = cars.groupby(["trial", "car"])["x"].nunique() > 1
+    assert moved.mean() > 0.5 and (fused.trials["car_stop_s"] >= 0).all()
+
+
+@pytest.mark.parametrize("world", ["grid", "spatial"])
+def test_the_front_ray_sees_a_car_ahead(world):
+    config = SimConfig(
+        env="urban", n_robots=1, n_trials=1, duration_s=1.0, layout=LayoutSpec(cars=1),
+        spatial="on" if world == "spatial" else "off",
+    )  # fmt: skip
+    batch, _ = prepare(config)
+    w = batch.world
+    p = np.array([2 / 3, 1.0], dtype=np.float32)  # on a street centre line, heading along it
+    w.pos[0, 0] = p.tolist()
+    w.dirv[0, 0] = [0.0, 1.0]
+    r = config.robot.radius_m + config.layout.car_radius_m
+    readings = {}
+    for ahead in (0.05, 1.0):  # m from the robot's body to the car's
+        car = [float(p[0]), float(p[1] + r + ahead)]
+        w.car_pos[0, 0] = car
+        w.car_snap[0, 0] = car
+        if world == "spatial":  # file the car into its cell
+            kernel_harness.file_cars(w)
+        kernel_harness.sense_robot0(w)
+        readings[ahead] = [w.reading[0, 0, k] for k in range(3)] + [w.gap[0, 0]]
+    assert readings[0.05][1] == pytest.approx(0.05, abs=1e-4)  # front ray: the car
+    assert readings[1.0][1] > 0.09  # the car gone: the street ahead is clear
+    assert readings[0.05][3] == pytest.approx(0.05, abs=1e-4)  # body gap to the car
+
+
+def test_cars_need_a_city_and_fit_their_lanes():
+    with pytest.raises(ConfigError, match="needs a city"):
+        simulate(SimConfig(env="rn", n_trials=1, duration_s=1.0, layout=LayoutSpec(cars=2)))
+    with pytest.raises(ConfigError, match="street_width_m / 4"):
+        LayoutSpec(car_radius_m=0.08)
+    per_lane = 2 * 2 * (2 / 3 - 0.3 + 0.15)
+    too_many = 9 * int(per_lane / car_spacing(0.06) + 1)
+    with pytest.raises(ConfigError, match="do not fit"):
+        simulate(
+            SimConfig(env="urban", n_trials=1, duration_s=1.0, layout=LayoutSpec(cars=too_many))
+        )
+
+
+def test_traffic_and_fitness_experiments_run_in_the_quick_preset(tmp_path):
+    cfg = tmp_path / "s.toml"
+    cfg.write_text('[sweep]\nalgorithms = ["crw"]\nenvs = ["rn"]\ntraffic_cars = [0, 10]\n'
+                   "fitness_populations = [5]\n")  # fmt: skip
+    out = tmp_path / "run"
+    args = ["--preset", "quick", "--config", str(cfg), "--out", str(out), "--no-progress",
+            "--no-figures", "--experiment", "traffic", "--experiment", "fitness"]  # fmt: skip
+    assert run_cli(sweep_main, args) == 0
+    traffic = pd.read_parquet(out / "traffic" / "trials.parquet")
+    assert traffic.groupby(["algorithm", "layout_cars"]).size().to_dict() == {
+        ("crw", 0): 3,
+        ("crw", 10): 3,
+    }
+    assert traffic["car_stop_s"].notna().sum() == 3
+    seeds = traffic.groupby(["algorithm", "layout_cars"])["seed"].apply(tuple)
+    assert seeds["crw", 0] == seeds["crw", 10]  # common random numbers
+    fitness = pd.read_parquet(out / "fitness" / "trials.parquet")
+    assert set(fitness["opiga_fitness"]) == {"individual", "collective"}
+    assert len(fitness) == 2 * 1 * 1 * 3
+    result = build_all(out)
+    written = {p.rsplit("/", 1)[-1] for p in result["written"]}
+    assert {"fig_traffic.png", "fig_fitness.png"} <= written
+    report = (out / "report.md").read_text()
+    assert "## Traffic: cars" in report and "## Fitness: individual against collective" in report
