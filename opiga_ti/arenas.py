@@ -133,9 +133,14 @@ def nest_grid(spec: LayoutSpec, buildings: np.ndarray) -> np.ndarray:
     city keeps about a nest per tile of free space).
 
     Raises:
-        ConfigError: every nest would overlap a building.
+        ConfigError: nests closer than 4 radii, or every nest would overlap a building.
     """
     m, side, r = spec.nests_per_side, spec.side_m, spec.nest_radius_m
+    if m > 1 and side / m < 4 * r:
+        raise ConfigError(
+            f"layout.nests_per_side = {m} puts nests {side / m:g} m apart in a {side:g} m"
+            f" arena; they need 4 nest radii ({4 * r:g} m)"
+        )
     c = (np.arange(m) + 0.5) * side / m
     nests = np.stack(np.meshgrid(c, c, indexing="ij"), axis=-1).reshape(-1, 2)
     if len(buildings):

@@ -11,7 +11,10 @@ Cases (all on one machine, one run, so ratios compare):
   the paper's density, RN and Urban), per-step schedule with cell lists:
   robot-steps per second, bytes per robot, and the CPU time per robot-step with
   the cores it kept busy (CPU time over wall time: on a shared machine the wall
-  time drifts with what the host gives, the CPU time much less).
+  time drifts with what the host gives, the CPU time much less);
+- traffic (in the first regime): the paper-regime case with `--cars` cars per trial
+  (opiga_ti.traffic), every controller, beside its car-free row; and each Urban scaling
+  case again with `--scaling-cars` cars.
 
 Each case is timed `--repeat` times after a warm-up run (which compiles); the
 median is reported. Scaling cases under 10^5 robots are timed more often (up to
@@ -21,6 +24,7 @@ median is reported. Scaling cases under 10^5 robots are timed more often (up to
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import platform
 import statistics
@@ -94,7 +98,9 @@ def scaling_repeats(n: int, repeat: int) -> int:
     return max(repeat, min(10 * repeat, round(repeat * 100_000 / n)))
 
 
-def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int, regime=None) -> dict:
+def scaling_case(
+    n: int, env: str, arch: str, n_steps: int, repeat: int, regime=None, cars: int = 0
+) -> dict:
     """One trial of n robots at the paper's density; median of `scaling_repeats` runs.
     `regime`: a function that puts a config in the bench's regime (None: as built)."""
     k = (n / 15) ** 0.5
@@ -105,13 +111,13 @@ def scaling_case(n: int, env: str, arch: str, n_steps: int, repeat: int, regime=
         n_trials=1,
         duration_s=n_steps * 0.032,
         start="spread",
-        layout=scaled_layout(LayoutSpec(), k),
+        layout=dataclasses.replace(scaled_layout(LayoutSpec(), k), cars=cars),
     )
     if regime is not None:
         config = regime(config)
     runs = scaling_repeats(n, repeat)
     rec = time_case(config, arch, runs)
-    rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n, repeats=runs)
+    rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n, repeats=runs, cars=cars)
     return rec
 
 
@@ -142,6 +148,15 @@ def main(argv=None) -> int:
     )
     p.add_argument("--scaling-steps", type=int, default=100, help="steps per scaling case")
     p.add_argument(
+        "--cars", type=int, default=10, help="cars per trial of the traffic rows (0: none)"
+    )
+    p.add_argument(
+        "--scaling-cars",
+        type=int,
+        default=1000,
+        help="cars of the Urban scaling rows' traffic twins (0: none)",
+    )
+    p.add_argument(
         "--regime",
         default="paper,ideal",
         help="regimes of the paper-regime rows, comma-separated; the breakdown and scaling "
@@ -163,6 +178,8 @@ def main(argv=None) -> int:
     populations = scaling_populations(args.scaling)
     if populations and args.scaling_steps <= 0:
         fail("--scaling-steps must be positive")
+    if args.cars < 0 or args.scaling_cars < 0:
+        fail("--cars and --scaling-cars must be >= 0")
 
     def regime_of(config, regime):
         return in_regime(config, regime, args.profile if regime == "paper" else None)
@@ -185,6 +202,20 @@ def main(argv=None) -> int:
                 f"{rec['case']:<24} {regime:<9} {alg:<8} {rec['robot_steps_per_s'] / 1e6:>14.1f} "
                 f"{100 * rec['python_share']:>8.1f}%"
             )
+    if args.cars:
+        print(f"\ntraffic ({regimes[0]}): the paper-regime case with {args.cars} cars per trial")
+        for alg in controllers.names():
+            free = next(r for r in records if r["controller"] == alg and r["regime"] == regimes[0])
+            config = base.replace(algorithm=alg)
+            config = config.replace(layout=dataclasses.replace(config.layout, cars=args.cars))
+            rec = time_case(config, args.arch, args.repeat)
+            ratio = rec["robot_steps_per_s"] / free["robot_steps_per_s"]
+            rec.update(case="traffic", regime=regimes[0], cars=args.cars, vs_no_cars=ratio)
+            records.append(rec)
+            print(
+                f"{'traffic':<24} {regimes[0]:<9} {alg:<8} "
+                f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {ratio:.2f} x without cars"
+            )
     full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
     print(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of wall time")
     for phase, bit in PHASES.items():
@@ -203,7 +234,10 @@ def main(argv=None) -> int:
         head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
         print(f"{head} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} {'cores':>6}")
     for n in populations:
-        for env in ("rn", "urban"):
+        cases = [("rn", 0), ("urban", 0)] + (
+            [("urban", args.scaling_cars)] if args.scaling_cars else []
+        )
+        for env, cars in cases:
             rec = scaling_case(
                 n,
                 env,
@@ -211,11 +245,13 @@ def main(argv=None) -> int:
                 args.scaling_steps,
                 args.repeat,
                 lambda c: regime_of(c, regimes[0]),
+                cars=cars,
             )
             rec["regime"] = regimes[0]
             records.append(rec)
+            name = f"{env}+{cars}c" if cars else env
             print(
-                f"{n:>9} {env:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
+                f"{n:>9} {name:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
                 f"{rec['bytes_per_robot']:>12.0f} {1e9 / rec['robot_steps_per_s']:>14.1f} "
                 f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}"
             )

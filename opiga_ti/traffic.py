@@ -9,11 +9,12 @@ lanes never touch and no car touches a building.
 
 A car's place on its lane is its arc length s in [0, perimeter) from the lane's lower
 left corner, counter-clockwise. Cars are dealt to lanes round-robin over a seeded
-permutation of the lanes, spaced evenly round each lane from a seeded offset (drawn
-again while a car would sit on a robot's start), and each lane's direction is seeded:
-all from the trial seed. A car then stops for a step when
-its next place would come within a body of a robot or within `car_spacing` of the car
-ahead on its lane (kernels/traffic.py), so it never overlaps either.
+permutation of the lanes, spaced evenly round each lane from a seeded offset (a car that
+would sit on a robot's start slides along the lane to the nearest clear place within its
+share of the lane), and each lane's direction is seeded: all from the trial seed. A car
+then stops for a step when its next place would come within a body of a robot or within
+`car_spacing` of the car ahead on its lane (kernels/traffic.py), so it never overlaps
+either.
 """
 
 from __future__ import annotations
@@ -28,7 +29,7 @@ from .rng import uniform
 
 CAR_GAP_M = 0.01  # clearance kept between cars of one lane beyond their bodies
 _S_LANES, _S_OFFSET, _S_DIRECTION = 700, 701, 702  # random streams (per trial)
-_OFFSET_TRIES = 64
+_SLIDE_M = 0.01  # a car whose start sits on a robot slides along its lane in these steps
 
 
 def urban_lanes(spec: LayoutSpec) -> np.ndarray:
@@ -94,8 +95,8 @@ def start_cars(
         index of the next car on the same lane in its direction; itself when alone).
 
     Raises:
-        ConfigError: no lanes, more cars than a lane holds at `car_spacing`, or no offset
-            in `_OFFSET_TRIES` keeps a lane's cars off the robots.
+        ConfigError: no lanes, more cars than a lane holds at `car_spacing`, or a car finds
+            no place clear of the robots in its slot.
     """
     T, C, R = len(seeds), n_cars, len(lanes)  # noqa: N806
     if C and R == 0:
@@ -111,19 +112,28 @@ def start_cars(
         raise ConfigError(
             f"{C} cars do not fit the city's lanes at {need:.3f} m apart; use fewer or smaller"
         )
-    s = np.zeros((T, C))
+    # Evenly spaced from a seeded offset; a car that would sit on a robot's start slides
+    # along the lane, nearest first, within half the slack of its slot (so it keeps order
+    # and spacing).
+    offset = uniform(seeds[:, None], 0, lane, _S_OFFSET) * per[lane]
+    base = offset + per[lane] * rank / on_lane
+    slack = per[lane] / on_lane - need
+    s = np.mod(base, per[lane])
     todo = np.ones((T, C), dtype=bool)
-    for k in range(_OFFSET_TRIES):  # a fresh offset for the lanes whose cars hit a robot
-        offset = uniform(seeds[:, None], k, lane, _S_OFFSET) * per[lane]
-        s = np.where(todo, np.mod(offset + per[lane] * rank / on_lane, per[lane]), s)
-        xy = lane_point(lanes[lane], s)
-        near = nearest_distance(xy.reshape(-1, 2), robots).reshape(T, C) < clear_m
-        hit = np.zeros((T, R), dtype=bool)
-        np.logical_or.at(hit, (np.arange(T)[:, None].repeat(C, 1), lane), near)
-        todo = hit[np.arange(T)[:, None], lane]
+    steps = np.arange(int(slack.max(initial=0.0) / 2 / _SLIDE_M) + 1) * _SLIDE_M
+    from scipy.spatial import cKDTree
+
+    tree = cKDTree(np.asarray(robots, dtype=np.float64).reshape(-1, 2))
+    for shift in np.stack([steps, -steps], axis=1).ravel()[1:]:
         if not todo.any():
             break
-    else:
+        fits = todo & (np.abs(shift) <= slack / 2)
+        trial = np.where(fits, np.mod(base + shift, per[lane]), s)
+        xy = lane_point(lanes[lane], trial)
+        clear = tree.query(xy.reshape(-1, 2))[0].reshape(T, C) >= clear_m
+        s = np.where(fits & clear, trial, s)
+        todo &= ~(fits & clear)
+    if todo.any():
         raise ConfigError(f"no start for {C} cars keeps them {clear_m:g} m from the robots' starts")
     direction = np.where(uniform(seeds[:, None], 0, lane, _S_DIRECTION) < 0.5, 1, -1)
     # The car ahead: on the same lane, the next in the lane's direction (cars keep order).
@@ -139,12 +149,3 @@ def start_cars(
         "direction": direction.astype(np.int32),
         "ahead": ahead.astype(np.int32),
     }
-
-
-def nearest_distance(points: np.ndarray, others: np.ndarray) -> np.ndarray:
-    """(P,) distance (m) from each point (P, 2) to the nearest of `others` (M, 2)."""
-    if len(others) == 0:
-        return np.full(len(points), np.inf)
-    from scipy.spatial import cKDTree
-
-    return cKDTree(others).query(points)[0]
