@@ -87,7 +87,7 @@ FP_CAR_RADIUS = 39  # m
 FP_CAR_STEP = 40  # m a car drives per step
 FP_CAR_SPACING = 41  # m of lane kept between a car and the car ahead (centre to centre)
 FP_CAR_BIN_INV = 42  # 1 / car-cell side (m), spatial worlds
-FP_CAR_REACH = 43  # m, centre distance under which a robot senses a car (rays or camera)
+FP_CAR_REACH = 43  # m, centre distance under which a robot's rays or body can touch a car
 N_FP = 44
 
 # Integer parameters (field `ip`).

@@ -24,13 +24,11 @@ from .codes import (
     IP_ENCOUNTERS_ON,
 )
 from .geometry import (
-    SQRT_HALF,
     _func_clearance,
     _func_ray_circle,
-    _func_rotate,
     _func_trace_static,
 )
-from .traffic import _func_sense_cars
+from .traffic import _func_rays, _func_sense_cars
 
 
 @ti.func
@@ -39,16 +37,6 @@ def _func_encounter(w: ti.template(), t, i, f_j, r_j, ctrl: ti.template()):
     w.encounters[t, i] += 1
     w.events[t, i] |= EV_ENCOUNTER
     ctrl.met(w, t, i, f_j, r_j)
-
-
-@ti.func
-def _func_rays(w: ti.template(), p, d_f):
-    """Origins (on the body surface) and unit directions of the left, front and right
-    proximity rays of a robot at p heading d_f."""
-    radius = w.fp[FP_RADIUS]
-    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
-    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
-    return p + radius * d_l, p + radius * d_f, p + radius * d_r, d_l, d_r
 
 
 @ti.func
@@ -101,8 +89,7 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
         rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
         rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
     if ti.static(w.has_cars):
-        o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
-        rd, car_gap = _func_sense_cars(w, t, p, o_l, o_f, o_r, d_f, d_l, d_r, rd, 1e9)
+        rd, car_gap = _func_sense_cars(w, t, i, p, d_f, rd, 1e9)
         w.car_gap[t, i] = car_gap
         static_gap = ti.min(static_gap, car_gap)
     return p, d_f, rd, static_gap

@@ -10,8 +10,17 @@ overlaps a robot or another car. Robots then see the cars as discs: rays, contac
 
 Cars a robot may reach are listed in `car_snap`: every car of the trial in grid
 worlds; in spatial worlds the cars sorted by car cell (a counting sort after the
-move, cells at least twice `FP_CAR_REACH` wide), read through the 2 x 2 cells nearest
+move, cells at least twice `car_reach` wide), read through the 2 x 2 cells nearest
 the robot.
+
+Grid worlds skip tests that cannot change anything. A robot that found the nearest car
+d metres off, farther than its test's reach (a body plus the sensor range beyond it;
+the camera's line of sight tests the cars on its own), skips the test for the next
+(d - reach) / closing - 1 steps (closing: how far the robot, at its own speed, and a car
+close in per step; a sync, where speeds may change, restarts the countdowns). A car
+tests the robots only when one sensed it the step before: a robot that did not was
+farther than the reach, more than a step of each short of the car's bound (checked
+when the run starts). So the results are those of testing everything every step.
 """
 
 from .backend import ti
@@ -21,6 +30,7 @@ from .codes import (
     FP_CAR_REACH,
     FP_CAR_SPACING,
     FP_CAR_STEP,
+    FP_DT,
     FP_RADIUS,
     FP_ROBOT_BIN_INV,
     FP_SENSOR_RANGE,
@@ -28,7 +38,7 @@ from .codes import (
     IP_CARS,
     IP_ROBOT_BINS,
 )
-from .geometry import _func_bin, _func_block_runs, _func_ray_circle
+from .geometry import SQRT_HALF, _func_bin, _func_block_runs, _func_ray_circle, _func_rotate
 
 
 @ti.func
@@ -55,9 +65,20 @@ def _func_perimeter(w: ti.template(), lay, lane):
 
 
 @ti.func
-def _func_robot_near(w: ti.template(), t, n, q, bound, cells: ti.template()):
-    """1 if a robot's centre lies within `bound` (m) of q: with `cells`, from the robot
-    cell list's snapshot (filed this step, before any robot moved), else all n robots."""
+def _func_idle_steps(d, bound, closing):
+    """Steps a test of bound `bound` (m) may be skipped after finding the nearest other
+    body d (m) off, when bodies close in at most `closing` m per step."""
+    k = 0
+    if d > bound:
+        k = ti.max(ti.cast((d - bound) / closing, ti.i32) - 1, 0)
+    return ti.min(k, 1 << 20)
+
+
+@ti.func
+def _func_robot_near(w: ti.template(), t, c, n, q, bound, cells: ti.template()):
+    """1 if a robot's centre lies within `bound` (m) of q (car c's next place): with
+    `cells`, from the robot cell list's snapshot (filed this step, before any robot
+    moved); else all n robots."""
     near = 0
     b2 = bound * bound
     if ti.static(cells):
@@ -98,19 +119,29 @@ def _func_cars_step(w: ti.template(), t, n, cells: ti.template()):
             gap = gap + per if gap < 0.0 else gap
             if gap < w.fp[FP_CAR_SPACING]:
                 go = 0
+        check = 1
+        if ti.static(not w.spatial):  # only a car some robot sensed last step can be near one
+            check = w.car_near[t, c]
+            w.car_near[t, c] = 0
+        q = ti.Vector([0.0, 0.0])
         if go == 1:
-            if _func_robot_near(w, t, n, _func_lane_point(w, lay, lane, nxt), bound, cells) == 1:
-                go = 0
-        w.car_next[t, c] = nxt if go == 1 else s
-        w.car_stopped[t, c] += 1 - go
+            q = _func_lane_point(w, lay, lane, nxt)
+            if check == 1:
+                if _func_robot_near(w, t, c, n, q, bound, cells) == 1:
+                    go = 0
+        # Nothing in this loop reads positions or car_next, only other cars' car_s.
+        if go == 1:
+            w.car_next[t, c] = nxt
+            w.car_pos[t, c] = q
+            if ti.static(not w.spatial):
+                w.car_snap[t, c] = q
+        else:
+            w.car_next[t, c] = s
+            w.car_stopped[t, c] = w.car_stopped[t, c] + 1
     for c in range(n_cars):
         w.car_s[t, c] = w.car_next[t, c]
-        w.car_pos[t, c] = _func_lane_point(w, lay, w.car_lane[t, c], w.car_next[t, c])
     if ti.static(w.spatial):
         _func_file_cars(w, t, n_cars)
-    else:
-        for c in range(n_cars):
-            w.car_snap[t, c] = w.car_pos[t, c]
 
 
 @ti.func
@@ -140,7 +171,7 @@ def _func_file_cars(w: ti.template(), t, n_cars):
 @ti.func
 def _func_car_runs(w: ti.template(), t, p):
     """(first0, count0, first1, count1): the runs of `car_snap` that hold every car within
-    FP_CAR_REACH of p."""
+    `car_reach` of p (every car in grid worlds)."""
     f0, c0, f1, c1 = 0, w.ip[IP_CARS], 0, 0
     if ti.static(w.spatial):
         f0, c0, f1, c1 = _func_block_runs(
@@ -150,24 +181,37 @@ def _func_car_runs(w: ti.template(), t, p):
 
 
 @ti.func
-def _func_sense_cars(w: ti.template(), t, p, o_l, o_f, o_r, d_f, d_l, d_r, rd, gap):
-    """A robot at p (rays from o_* along d_*) against the cars: readings rd (m) and the
-    body gap (m, to the nearest car surface), each lowered where a car is nearer."""
+def _func_sense_cars(w: ti.template(), t, i, p, d_f, rd, gap):
+    """Robot i at p heading d_f against the cars: readings rd (m) and the body gap (m, to
+    the nearest car surface), each lowered where a car is nearer."""
     reach = w.fp[FP_CAR_REACH]
     r_car = w.fp[FP_CAR_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     radius = w.fp[FP_RADIUS]
     f0, c0, f1, c1 = _func_car_runs(w, t, p)
+    if ti.static(not w.spatial):
+        if w.car_far[t, i] > 0:
+            w.car_far[t, i] = w.car_far[t, i] - 1
+            c0 = 0
+    d2_min = 1e18
     for k in range(c0 + c1):
         q = w.car_snap[t, f0 + k if k < c0 else f1 + k - c0]
         dv = q - p
         d2 = dv.dot(dv)
+        d2_min = ti.min(d2_min, d2)
         if d2 < reach * reach:
+            if ti.static(not w.spatial):
+                w.car_near[t, k] = 1
             gap = ti.min(gap, ti.sqrt(d2) - radius - r_car)
+            o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
             if (q - o_f).dot(d_f) > -radius - r_car:
                 rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, r_car, srange))
                 rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, r_car, srange))
                 rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, r_car, srange))
+    if ti.static(not w.spatial):
+        if c0 > 0:  # the robot's own speed: speeds change only at syncs, which reset this
+            closing = (w.speed[t, i] * w.fp[FP_DT] + w.fp[FP_CAR_STEP]) * 1.01 + 1e-4
+            w.car_far[t, i] = _func_idle_steps(ti.sqrt(d2_min), reach, closing)
     return rd, gap
 
 
@@ -186,7 +230,7 @@ def _func_car_free(w: ti.template(), t, p):
 
 @ti.func
 def _func_cars_clear(w: ti.template(), t, p, q):
-    """1 if no car disc crosses the segment p -> q (q within FP_CAR_REACH of p)."""
+    """1 if no car disc crosses the segment p -> q (q within the camera range of p)."""
     r_car = w.fp[FP_CAR_RADIUS]
     clear = 1
     dv = q - p
@@ -201,6 +245,17 @@ def _func_cars_clear(w: ti.template(), t, p, q):
         if e.dot(e) < r_car * r_car:
             clear = 0
     return clear
+
+
+@ti.func
+def _func_rays(w: ti.template(), p, d_f):
+    """Origins (on the body surface) and unit directions of the left, front and right
+    proximity rays of a robot at p heading d_f (kernels/sensing.py's, here to keep the
+    imports one way)."""
+    radius = w.fp[FP_RADIUS]
+    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
+    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
+    return p + radius * d_l, p + radius * d_f, p + radius * d_r, d_l, d_r
 
 
 def car_reach(robot_radius: float, sensor_range: float, camera_range: float, car_radius: float):

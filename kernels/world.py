@@ -167,6 +167,7 @@ class World:
         self.car_next = ti.field(f32, (T, C))  # scratch: arc length after this step
         self.car_pos = ti.field(vec2, (T, C))  # m
         self.car_stopped = ti.field(i32, (T, C))  # steps the car stood still
+        self.car_near = ti.field(i32, (T, C))  # grid worlds: a robot sensed it last step
         self.car_snap = ti.field(vec2, (T, C))  # m, in car-cell order in spatial worlds
         car_cells = tc.bins**2 if self.spatial and self.has_cars else 0
         self.car_cell = ti.field(i32, (T, C) if car_cells else (1, 1))
@@ -203,7 +204,10 @@ class World:
         self.tseed = ti.field(ti.u32, T)
         self.n_left = ti.field(i32, T)  # objects not yet taken
         # m from the robot's body to the nearest car it senses (sensing to its move)
-        traffic_fields = (FieldSpec("car_gap", reset=1e9),) if self.has_cars else ()
+        # and the steps its car test may be skipped (no car within reach)
+        traffic_fields = (
+            (FieldSpec("car_gap", reset=1e9), FieldSpec("car_far", "i32")) if self.has_cars else ()
+        )
         self.field_specs = ROBOT_FIELDS + OBJECT_FIELDS + traffic_fields + tuple(fields)
         dtypes = {"f32": f32, "i32": i32, "vec2": vec2}
         for spec in self.field_specs:

@@ -8,7 +8,8 @@ from .layouts import Layout
 
 
 def draw_layout(layout: Layout, ax=None, title: str | None = None):
-    """Draw walls, buildings (grey), nest (disc) and objects (dots; PL coloured by cluster).
+    """Draw walls, buildings (grey), nests (discs), car lanes (dashed) and objects (dots; PL
+    coloured by cluster).
 
     Args:
         layout: the layout to draw.
@@ -28,8 +29,13 @@ def draw_layout(layout: Layout, ax=None, title: str | None = None):
     for i, (x0, y0, x1, y1) in enumerate(layout.buildings):
         label = "building" if i == 0 else None
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="0.6", ec="0.3", label=label))
-    nest = Circle(layout.nest_xy, layout.nest_radius_m, fc="#b7dfb0", ec="#3d8b37", label="nest")
-    ax.add_patch(nest)
+    for i, xy in enumerate(layout.nests):
+        label = "nest" if i == 0 else None
+        ax.add_patch(Circle(xy, layout.nest_radius_m, fc="#b7dfb0", ec="#3d8b37", label=label))
+    for i, (x0, y0, x1, y1) in enumerate(layout.lanes):
+        label = "car lane" if i == 0 else None
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="#7d3c98", lw=0.8,
+                               ls="--", label=label))  # fmt: skip
     x, y = layout.objects.T
     if layout.env == "pl":
         colour = {"c": layout.cluster_of % 20, "cmap": "tab20", "vmin": 0, "vmax": 19}

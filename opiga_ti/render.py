@@ -1,9 +1,9 @@
 """Animated GIF of one trial: `python -m opiga_ti.render --env urban --algorithm opiga`.
 
-Draws the walled arena, buildings, nest disc, objects still present and the robots (true
-radius, coloured by state, heading tick, fading trail) from `SimResult.trace`, with matplotlib's
-Agg canvas and Pillow. Pickup times are not in the trace, so they are inferred; see
-`object_gone_frames`.
+Draws the walled arena, buildings, nest discs, car lanes, objects still present, the cars
+(`SimResult.cars`) and the robots (true radius, coloured by state, heading tick, fading
+trail) from `SimResult.trace`, with matplotlib's Agg canvas and Pillow. Pickup times are
+not in the trace, so they are inferred; see `object_gone_frames`.
 """
 
 from __future__ import annotations
@@ -25,7 +25,7 @@ from tqdm import tqdm
 from . import cli
 from .config import SimConfig, steps
 from .errors import ConfigError
-from .layouts import Layout
+from .layouts import Layout, LayoutSpec
 from .regimes import REGIMES, check_regime, in_regime
 from .simulator import simulate
 
@@ -33,6 +33,7 @@ FRAME_S = 0.32  # default simulated seconds between frames
 TRAIL_FRAMES = 20
 STATE_NAMES = ("searching", "approaching", "homing")
 STATE_COLOURS = np.array([[0.12, 0.47, 0.71], [1.0, 0.5, 0.05], [0.17, 0.63, 0.17]])
+CAR_COLOUR = "#6c3483"
 
 
 def n_frames(n_steps: int, every: int) -> int:
@@ -58,9 +59,14 @@ def object_gone_frames(frame_steps: np.ndarray, picked_step: np.ndarray) -> np.n
 
 def _static_scene(ax, layout: Layout) -> None:
     side = layout.side_m
-    ax.add_patch(Circle(layout.nest_xy, layout.nest_radius_m, fc="#fdf1c4", ec="#c9a227"))
+    for xy in layout.nests:
+        ax.add_patch(Circle(xy, layout.nest_radius_m, fc="#fdf1c4", ec="#c9a227"))
     for x0, y0, x1, y1 in layout.buildings:
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="0.6", ec="0.35"))
+    for x0, y0, x1, y1 in layout.lanes:
+        ax.add_patch(
+            Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec=CAR_COLOUR, lw=0.5, ls="--")
+        )
     ax.add_patch(Rectangle((0, 0), side, side, fill=False, ec="black", lw=2.5))
     ax.set(xlim=(-0.03 * side, 1.03 * side), ylim=(-0.03 * side, 1.03 * side), aspect="equal")
     ax.set_xticks([])
@@ -114,6 +120,12 @@ def render_trial(
     picked = res.objects[res.objects.trial == 0].sort_values("object")["picked_step"].to_numpy()
     gone = object_gone_frames(step_of, picked)
     radius = config.robot.radius_m
+    n_cars = config.layout.cars
+    if n_cars:
+        cars = res.cars[res.cars.trial == 0].sort_values(["step", "car"])
+        car_xy = cars[["x", "y"]].to_numpy().reshape(n_f, n_cars, 2)
+    else:
+        car_xy = np.zeros((n_f, 0, 2))
 
     fig = Figure(figsize=(6.0, 6.6), dpi=100)
     FigureCanvasAgg(fig)
@@ -125,16 +137,21 @@ def render_trial(
     trails = LineCollection([], linewidths=1.5)
     bodies = EllipseCollection(2 * radius, 2 * radius, offsets=xy[0], ec="black", lw=0.6, **disc)
     ticks = LineCollection([], colors="black", linewidths=1.2)
-    for artist in (objects, trails, bodies, ticks):
+    d_car = 2 * config.layout.car_radius_m
+    car_discs = EllipseCollection(d_car, d_car, offsets=car_xy[0], fc=CAR_COLOUR, **disc)
+    for artist in (objects, trails, bodies, ticks, car_discs):
         ax.add_collection(artist)
+    handles = [
+        Line2D([], [], ls="", marker="o", ms=8, mfc=c, mec="black", label=n)
+        for n, c in zip(STATE_NAMES, STATE_COLOURS, strict=True)
+    ]
+    if n_cars:
+        handles.append(Line2D([], [], ls="", marker="o", ms=8, mfc=CAR_COLOUR, label="car"))
     ax.legend(
-        handles=[
-            Line2D([], [], ls="", marker="o", ms=8, mfc=c, mec="black", label=n)
-            for n, c in zip(STATE_NAMES, STATE_COLOURS, strict=True)
-        ],
+        handles=handles,
         loc="lower center",
         bbox_to_anchor=(0.5, 0.99),
-        ncol=3,
+        ncol=len(handles),
         fontsize=8,
         frameon=False,
     )
@@ -155,9 +172,10 @@ def render_trial(
         bodies.set_facecolor(STATE_COLOURS[state[f]])
         tip = xy[f] + 1.6 * radius * np.stack([np.cos(heading[f]), np.sin(heading[f])], axis=1)
         ticks.set_segments(np.stack([xy[f], tip], axis=1))
+        car_discs.set_offsets(car_xy[f])
         left = int((gone > f).sum())
         title.set_text(f"{name}\nt = {step_of[f] * config.dt_s:5.1f} s, {left} objects left")
-        return objects, trails, bodies, ticks, title
+        return objects, trails, bodies, ticks, car_discs, title
 
     out_path = Path(out_path)
     out_path.parent.mkdir(parents=True, exist_ok=True)
@@ -183,6 +201,8 @@ def main(argv=None) -> int:
     p.add_argument("--fps", type=int, default=10)
     p.add_argument("--every", type=int, help=f"steps between frames (default: ~{FRAME_S} s)")
     p.add_argument("--max-frames", type=int, default=600)
+    p.add_argument("--cars", type=int, default=0, help="cars driving round the blocks (Urban)")
+    p.add_argument("--nests-per-side", type=int, default=1, help="an m x m grid of nests")
     p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
     p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)} (default: paper)")
     p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
@@ -205,6 +225,7 @@ def main(argv=None) -> int:
         duration_s=a.duration,
         seed=a.seed,
         env_seed=a.env_seed,
+        layout=LayoutSpec(cars=a.cars, nests_per_side=a.nests_per_side),
     )
     config = in_regime(config, a.regime, a.profile)
     out = cli.check_output(a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif")

@@ -112,7 +112,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_CAR_RADIUS] = spec.car_radius_m
     fp[codes.FP_CAR_STEP] = spec.car_speed_mps * dt
     fp[codes.FP_CAR_SPACING] = car_spacing(spec.car_radius_m)
-    fp[codes.FP_CAR_REACH] = car_reach_m(config)
+    fp[codes.FP_CAR_REACH] = r.radius_m + r.sensor_range_m + spec.car_radius_m
     if scene.spatial and spec.cars:
         bins, cell = robot_cells(layout.side_m, car_reach_m(config))
         ip[codes.IP_CAR_BINS] = bins
@@ -296,6 +296,7 @@ def _reset_cars(world, batch: Batch, layouts, scene: Scene, config: SimConfig) -
         full[:T, :C] = cars[name]
         f.from_numpy(full)
     world.car_stopped.fill(0)
+    world.car_near.fill(1)  # step 0: every car tests the robots
     batch.cars = cars
 
 
@@ -347,6 +348,12 @@ def prepare(
         raise ConfigError("layouts batched together must share arena side and nest")
     if config.layout.cars and any(len(lay.lanes) == 0 for lay in layouts):
         raise ConfigError("layout.cars needs a city: only the urban environment has streets")
+    closing = (config.robot.top_speed_mps + config.layout.car_speed_mps) * config.dt_s
+    if config.layout.cars and config.robot.sensor_range_m <= closing:
+        raise ConfigError(
+            f"cars need robot.sensor_range_m over {closing:g} m, the most a robot and a car"
+            " close in per step (kernels/traffic.py)"
+        )
     if learning_time_s is None:
         learning_time_s = np.full(config.n_trials, config.learning_time)
     learning_time_s = np.asarray(learning_time_s, dtype=np.float64)
@@ -471,6 +478,8 @@ def simulate(
                 capture(s1)
             if s1 in controller_sync:
                 controller.on_sync(batch, s1)
+                if world.has_cars:  # speeds may have changed: robots recount (traffic.py)
+                    world.car_far.fill(0)
         s0 = s1
     if k:
         capture(n_steps)

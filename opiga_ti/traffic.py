@@ -1,6 +1,7 @@
 """Cars in the city: lanes round the blocks, and where each trial's cars start.
 
-A lane is the boundary of a rectangle a quarter street outside one city block, so
+A lane is the boundary of a rectangle a quarter street outside one city block (none that
+would take a car into a nest: the paper's city has 8 lanes, not round the nest's block), so
 the two lanes of a street run a quarter street either side of its centre line (half a
 street apart) and a lane keeps a quarter street from every building of the city. Each
 car drives round one lane, the same way as the other cars of that lane, at
@@ -32,14 +33,28 @@ _S_LANES, _S_OFFSET, _S_DIRECTION = 700, 701, 702  # random streams (per trial)
 _SLIDE_M = 0.01  # a car whose start sits on a robot slides along its lane in these steps
 
 
-def urban_lanes(spec: LayoutSpec) -> np.ndarray:
-    """(B^2, 4) lane rectangles ``x0, y0, x1, y1`` (m), one round each block of the city."""
+def urban_lanes(spec: LayoutSpec, nests: np.ndarray) -> np.ndarray:
+    """(R, 4) lane rectangles ``x0, y0, x1, y1`` (m), one round each block of the city but
+    those that would take a car into a nest (nests (K, 2))."""
     n, street = spec.blocks_per_side, spec.street_width_m
     pitch = spec.side_m / n
     lo = np.arange(n) * pitch + street / 2 - street / 4
     hi = (np.arange(n) + 1) * pitch - street / 2 + street / 4
     bx, by = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
-    return np.stack([lo[bx], lo[by], hi[bx], hi[by]], axis=-1).reshape(-1, 4)
+    lanes = np.stack([lo[bx], lo[by], hi[bx], hi[by]], axis=-1).reshape(-1, 4)
+    return lanes[
+        boundary_distance(nests, lanes).min(axis=0) >= spec.nest_radius_m + spec.car_radius_m
+    ]
+
+
+def boundary_distance(points: np.ndarray, rects: np.ndarray) -> np.ndarray:
+    """(N, R) distance (m) from points (N, 2) to the boundaries of rectangles (R, 4)."""
+    p = np.asarray(points, dtype=np.float64)[:, None, :]
+    x0, y0, x1, y1 = (rects[None, :, k] for k in range(4))
+    dx = np.maximum(np.maximum(x0 - p[..., 0], p[..., 0] - x1), 0.0)
+    dy = np.maximum(np.maximum(y0 - p[..., 1], p[..., 1] - y1), 0.0)
+    inside = np.minimum.reduce([p[..., 0] - x0, x1 - p[..., 0], p[..., 1] - y0, y1 - p[..., 1]])
+    return np.where((dx > 0) | (dy > 0), np.hypot(dx, dy), inside)
 
 
 def car_spacing(radius_m: float) -> float:
@@ -124,25 +139,36 @@ def start_cars(
     from scipy.spatial import cKDTree
 
     tree = cKDTree(np.asarray(robots, dtype=np.float64).reshape(-1, 2))
+    rects = lanes[lane]
     for shift in np.stack([steps, -steps], axis=1).ravel()[1:]:
-        if not todo.any():
-            break
-        fits = todo & (np.abs(shift) <= slack / 2)
-        trial = np.where(fits, np.mod(base + shift, per[lane]), s)
-        xy = lane_point(lanes[lane], trial)
-        clear = tree.query(xy.reshape(-1, 2))[0].reshape(T, C) >= clear_m
-        s = np.where(fits & clear, trial, s)
-        todo &= ~(fits & clear)
+        idx = np.flatnonzero(todo & (np.abs(shift) <= slack / 2))
+        if not todo.any() or not len(idx):
+            if not todo.any():
+                break
+            continue
+        t_i, c_i = np.unravel_index(idx, (T, C))
+        cand = np.mod(base[t_i, c_i] + shift, per[lane[t_i, c_i]])
+        xy = lane_point(rects[t_i, c_i], cand)
+        ok = tree.query(xy)[0] >= clear_m
+        s[t_i[ok], c_i[ok]] = cand[ok]
+        todo[t_i[ok], c_i[ok]] = False
     if todo.any():
         raise ConfigError(f"no start for {C} cars keeps them {clear_m:g} m from the robots' starts")
     direction = np.where(uniform(seeds[:, None], 0, lane, _S_DIRECTION) < 0.5, 1, -1)
-    # The car ahead: on the same lane, the next in the lane's direction (cars keep order).
-    ahead = np.tile(np.arange(C), (T, 1))
-    for t in range(T):
-        for r in np.unique(lane[t]):
-            members = np.flatnonzero(lane[t] == r)
-            ring = members[np.argsort(s[t, members] * direction[t, members[0]], kind="stable")]
-            ahead[t, ring] = np.roll(ring, -1)
+    # The car ahead: on the same lane, the next in the lane's direction (cars keep order):
+    # sort each trial's cars by (lane, s along the direction), then each points to the
+    # next in its lane's run, the last to the first.
+    key = np.argsort(lane * 4.0 * per.max(initial=1.0) + s * direction, axis=1, kind="stable")
+    lane_sorted = np.take_along_axis(lane, key, axis=1)
+    nxt = np.roll(key, -1, axis=1)
+    new_run = np.ones((T, C), dtype=bool)
+    new_run[:, 1:] = lane_sorted[:, 1:] != lane_sorted[:, :-1]
+    run_start = np.maximum.accumulate(np.where(new_run, np.arange(C), 0), axis=1)
+    last = np.ones((T, C), dtype=bool)
+    last[:, :-1] = new_run[:, 1:]
+    target = np.where(last, np.take_along_axis(key, run_start, axis=1), nxt)
+    ahead = np.empty((T, C), dtype=np.int64)
+    np.put_along_axis(ahead, key, target, axis=1)
     return {
         "lane": lane.astype(np.int32),
         "s": s,

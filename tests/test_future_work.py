@@ -16,7 +16,7 @@ from opiga_ti.figures import build_all
 from opiga_ti.layouts import LayoutSpec, nearest_nest, rect_distance
 from opiga_ti.simulator import prepare, simulate
 from opiga_ti.sweep import main as sweep_main
-from opiga_ti.traffic import car_spacing, lane_point, urban_lanes
+from opiga_ti.traffic import boundary_distance, car_spacing, lane_point, urban_lanes
 
 from . import kernel_harness
 from .helpers import assert_objects_conserved
@@ -86,7 +86,8 @@ def test_lanes_keep_off_buildings_and_each_other():
     spec = LayoutSpec(cars=1)
     city = generate("urban", 11, spec)
     lanes = city.lanes
-    assert np.array_equal(lanes, urban_lanes(spec)) and len(lanes) == 9
+    assert np.array_equal(lanes, urban_lanes(spec, city.nests)) and len(lanes) == 8
+    assert (boundary_distance(city.nests, lanes) >= spec.nest_radius_m + spec.car_radius_m).all()
     s = (
         np.linspace(0.0, 1.0, 400)[:, None]
         * 2
@@ -156,7 +157,7 @@ def test_cars_need_a_city_and_fit_their_lanes():
     with pytest.raises(ConfigError, match="street_width_m / 4"):
         LayoutSpec(car_radius_m=0.08)
     per_lane = 2 * 2 * (2 / 3 - 0.3 + 0.15)
-    too_many = 9 * int(per_lane / car_spacing(0.06) + 1)
+    too_many = 8 * int(per_lane / car_spacing(0.06) + 1)
     with pytest.raises(ConfigError, match="do not fit"):
         simulate(
             SimConfig(env="urban", n_trials=1, duration_s=1.0, layout=LayoutSpec(cars=too_many))

@@ -51,3 +51,23 @@ def test_cli_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
 def test_too_many_frames_is_refused():
     with pytest.raises(ConfigError, match="--every"):
         render_trial(TINY, "unused.gif", every=1, max_frames=10)
+
+
+def test_cars_and_nests_are_drawn_and_move(tmp_path):
+    """The GIF of a city with cars and several nests: cars (their colour) in every frame,
+    in other places in the last frame than in the first."""
+    from opiga_ti.layouts import LayoutSpec
+    from opiga_ti.render import CAR_COLOUR
+
+    spec = LayoutSpec(side_m=4.0, cars=6, nests_per_side=2, street_width_m=0.6)
+    cfg = TINY.replace(env="urban", duration_s=6.0, layout=spec)
+    out = render_trial(cfg, tmp_path / "cars.gif", progress=False, every=45)
+    car = np.array([int(CAR_COLOUR[k : k + 2], 16) for k in (1, 3, 5)], dtype=float)
+    masks = []
+    with Image.open(out) as im:
+        for i in (0, im.n_frames - 1):
+            im.seek(i)
+            rgb = np.asarray(im.convert("RGB"), dtype=float)
+            masks.append(np.abs(rgb - car).sum(axis=-1) < 30)
+    assert all(m.sum() > 50 for m in masks)
+    assert (masks[0] != masks[1]).sum() > 20
