@@ -405,8 +405,10 @@ def _scaling_cells(g: Grid) -> list[Cell]:
     for alg in s.scaling_algorithms:
         for n in s.scaling_populations:
             k = (n / 15) ** 0.5  # side x k keeps 15 robots and 20 objects per 4 m^2
-            for nests in s.scaling_nests:
-                m = scaling_nests_per_side(side * k) if nests == "density" else 1
+            # One nest when the density rule gives one: the same cell, run once.
+            per_side = {scaling_nests_per_side(side * k) if v == "density" else 1
+                        for v in s.scaling_nests}  # fmt: skip
+            for m in sorted(per_side):
                 for env in s.scaling_envs:
                     cells.append(
                         g.cell(

@@ -80,15 +80,21 @@ def fig_scaling(data: RunData):
     ]
     if "throughput_robot_steps_per_s" not in t:
         t = t.assign(throughput_robot_steps_per_s=np.nan)
+    nests = "layout_nests_per_side"
+    if nests not in t:  # runs from before nests: one nest
+        t = t.assign(**{nests: 1})
+    t = t.assign(many=t[nests] > 1)
+    # Where the density rule gives one nest, the one-nest rows belong to both lines.
+    several = t.groupby(["algorithm", "env", "population"])["many"].transform("any")
+    t = pd.concat([t, t[~several].assign(many=True)], ignore_index=True)
+    colours = {}
     for ax, (col, label) in zip(axes.ravel(), panels, strict=True):
-        for (alg, env), d in t.groupby(["algorithm", "env"]):
+        for (alg, env, many), d in t.groupby(["algorithm", "env", "many"]):
             m = d.groupby("population")[col].mean()
-            ax.plot(
-                m.index,
-                m.values,
-                marker="o",
-                label=f"{title(alg)}, {env_title(env)}",
-            )
+            c = colours.setdefault((alg, env), f"C{len(colours)}")
+            where = "a nest per 4 m^2" if many else "one nest"
+            ax.plot(m.index, m.values, marker="o", color=c, ls="-" if many else "--",
+                    label=f"{title(alg)}, {env_title(env)}, {where}")  # fmt: skip
         ax.set_xscale("log")
         if col.startswith("throughput"):
             ax.set_yscale("log")
@@ -99,8 +105,10 @@ def fig_scaling(data: RunData):
     duration = trials["duration_s"].iloc[0]
     fig.suptitle(f"Scaling at the paper's robot and object densities ({duration:g} s trials)")
     caption = (
-        "Arena side 2 m x sqrt(N / 15), 20 objects per 15 robots, one nest; means over "
-        f"{trials.groupby(['algorithm', 'env', 'population']).size().min()} trials. Throughput "
+        "Arena side 2 m x sqrt(N / 15), 20 objects per 15 robots; solid: a nest per 4 m^2 "
+        "(m x m nests, m = round(side / 2 m), those on buildings left out), dashed: one "
+        "central nest; robots start round the nests; means over "
+        f"{t.groupby(['algorithm', 'env', 'population', 'many']).size().min()} trials. Throughput "
         "counts the whole run of each batch, compilation included (small populations)."
     )
     return fig, caption
