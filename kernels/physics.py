@@ -91,11 +91,11 @@ def _func_home_nest(w: ti.template(), lay, p):
     homing cell names (opiga_ti.geometry.home_grids)."""
     k = 0
     nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
-    if ti.static(w.multi_nest):
+    if ti.static(w.multi_nest):  # layouts of one world may then have other nests
         if w.n_nests[lay] > 1:
             ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
             k = w.nest_of[lay, ix, iy]
-            nest = w.nest[lay, k]
+        nest = w.nest[lay, k]
     return k, nest
 
 

@@ -8,10 +8,10 @@ ever moves forward), so the order of the cars does not matter and no car ever
 overlaps a robot or another car. Robots then see the cars as discs: rays, contact
 (a collision), the camera's line of sight, and the move test (`_func_car_free`).
 
-Cars a robot may reach are listed in `car_snap`: every car of the trial in grid
-worlds; in spatial worlds the cars sorted by car cell (a counting sort after the
-move, cells at least twice `car_reach` wide), read through the 2 x 2 cells nearest
-the robot.
+Cars a robot may reach are listed in `car_snap`, sorted by car cell (a counting sort
+after the move) and read through the 2 x 2 cells nearest the robot: cells at least
+twice the rays' reach wide in grid worlds (the camera's line of sight there tests every
+car), twice `car_reach` in spatial worlds.
 
 Grid worlds skip tests that cannot change anything. A robot that found the nearest car
 d metres off, farther than its test's reach (a body plus the sensor range beyond it;
@@ -133,20 +133,18 @@ def _func_cars_step(w: ti.template(), t, n, cells: ti.template()):
         if go == 1:
             w.car_next[t, c] = nxt
             w.car_pos[t, c] = q
-            if ti.static(not w.spatial):
-                w.car_snap[t, c] = q
         else:
             w.car_next[t, c] = s
             w.car_stopped[t, c] = w.car_stopped[t, c] + 1
     for c in range(n_cars):
         w.car_s[t, c] = w.car_next[t, c]
-    if ti.static(w.spatial):
-        _func_file_cars(w, t, n_cars)
+    _func_file_cars(w, t, n_cars)
 
 
 @ti.func
 def _func_file_cars(w: ti.template(), t, n_cars):
-    """Counting sort of trial t's cars into car cells: `car_start`, `car_snap`."""
+    """Counting sort of trial t's cars into car cells: `car_start`, `car_snap` and the car
+    in each slot, `car_snap_id`."""
     bins = w.ip[IP_CAR_BINS]
     n_cells = bins * bins
     for k in range(n_cells + 1):
@@ -162,6 +160,7 @@ def _func_file_cars(w: ti.template(), t, n_cars):
         cell = w.car_cell[t, c]
         slot = w.car_start[t, cell]
         w.car_snap[t, slot] = w.car_pos[t, c]
+        w.car_snap_id[t, slot] = c
         w.car_start[t, cell] = slot + 1
     for k in range(n_cells):  # each start moved to its cell's end: shift back by one cell
         w.car_start[t, n_cells - k] = w.car_start[t, n_cells - k - 1]
@@ -170,14 +169,9 @@ def _func_file_cars(w: ti.template(), t, n_cars):
 
 @ti.func
 def _func_car_runs(w: ti.template(), t, p):
-    """(first0, count0, first1, count1): the runs of `car_snap` that hold every car within
-    `car_reach` of p (every car in grid worlds)."""
-    f0, c0, f1, c1 = 0, w.ip[IP_CARS], 0, 0
-    if ti.static(w.spatial):
-        f0, c0, f1, c1 = _func_block_runs(
-            w.car_start, t, p, w.fp[FP_CAR_BIN_INV], w.ip[IP_CAR_BINS]
-        )
-    return f0, c0, f1, c1
+    """(first0, count0, first1, count1): the runs of `car_snap` that hold every car a robot
+    at p can sense (the 2 x 2 car cells nearest p)."""
+    return _func_block_runs(w.car_start, t, p, w.fp[FP_CAR_BIN_INV], w.ip[IP_CAR_BINS])
 
 
 @ti.func
@@ -188,31 +182,48 @@ def _func_sense_cars(w: ti.template(), t, i, p, d_f, rd, gap):
     r_car = w.fp[FP_CAR_RADIUS]
     srange = w.fp[FP_SENSOR_RANGE]
     radius = w.fp[FP_RADIUS]
-    f0, c0, f1, c1 = _func_car_runs(w, t, p)
+    skip = 0
     if ti.static(not w.spatial):
         if w.car_far[t, i] > 0:
             w.car_far[t, i] = w.car_far[t, i] - 1
-            c0 = 0
-    d2_min = 1e18
-    for k in range(c0 + c1):
-        q = w.car_snap[t, f0 + k if k < c0 else f1 + k - c0]
-        dv = q - p
-        d2 = dv.dot(dv)
-        d2_min = ti.min(d2_min, d2)
-        if d2 < reach * reach:
-            if ti.static(not w.spatial):
-                w.car_near[t, k] = 1
-            gap = ti.min(gap, ti.sqrt(d2) - radius - r_car)
-            o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
-            if (q - o_f).dot(d_f) > -radius - r_car:
-                rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, r_car, srange))
-                rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, r_car, srange))
-                rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, r_car, srange))
-    if ti.static(not w.spatial):
-        if c0 > 0:  # the robot's own speed: speeds change only at syncs, which reset this
+            skip = 1
+    if skip == 0:
+        f0, c0, f1, c1 = _func_car_runs(w, t, p)
+        d2_min = 1e18
+        for k in range(c0 + c1):
+            slot = f0 + k if k < c0 else f1 + k - c0
+            q = w.car_snap[t, slot]
+            dv = q - p
+            d2 = dv.dot(dv)
+            d2_min = ti.min(d2_min, d2)
+            if d2 < reach * reach:
+                if ti.static(not w.spatial):
+                    w.car_near[t, w.car_snap_id[t, slot]] = 1
+                gap = ti.min(gap, ti.sqrt(d2) - radius - r_car)
+                o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
+                if (q - o_f).dot(d_f) > -radius - r_car:
+                    rd[0] = ti.min(rd[0], _func_ray_circle(o_l, d_l, q, r_car, srange))
+                    rd[1] = ti.min(rd[1], _func_ray_circle(o_f, d_f, q, r_car, srange))
+                    rd[2] = ti.min(rd[2], _func_ray_circle(o_r, d_r, q, r_car, srange))
+        if ti.static(not w.spatial):
+            # Speeds change only at syncs, which restart the count. A car outside the
+            # 2 x 2 cells is at least as far as their edge.
             closing = (w.speed[t, i] * w.fp[FP_DT] + w.fp[FP_CAR_STEP]) * 1.01 + 1e-4
-            w.car_far[t, i] = _func_idle_steps(ti.sqrt(d2_min), reach, closing)
+            d = ti.min(ti.sqrt(d2_min), _func_block_margin(p, w.fp[FP_CAR_BIN_INV]))
+            w.car_far[t, i] = _func_idle_steps(d, reach, closing)
     return rd, gap
+
+
+@ti.func
+def _func_block_margin(p, inv):
+    """Distance (m) from p to the outer edge of the 2 x 2 cells nearest it (cells of side
+    1 / inv): every point nearer lies in them."""
+    h = 1.0 / inv
+    m = 1e18
+    for a in ti.static(range(2)):
+        lo = ti.floor(p[a] * inv - 0.5) * h  # the block's lower edge along axis a
+        m = ti.min(m, ti.min(p[a] - lo, lo + 2.0 * h - p[a]))
+    return m
 
 
 @ti.func
@@ -230,12 +241,16 @@ def _func_car_free(w: ti.template(), t, p):
 
 @ti.func
 def _func_cars_clear(w: ti.template(), t, p, q):
-    """1 if no car disc crosses the segment p -> q (q within the camera range of p)."""
+    """1 if no car disc crosses the segment p -> q (q within the camera range of p): every
+    car in grid worlds, whose car cells are sized for the rays; spatial worlds' cells
+    cover the camera range."""
     r_car = w.fp[FP_CAR_RADIUS]
     clear = 1
     dv = q - p
     length2 = dv.dot(dv)
-    f0, c0, f1, c1 = _func_car_runs(w, t, p)
+    f0, c0, f1, c1 = 0, w.ip[IP_CARS], 0, 0
+    if ti.static(w.spatial):
+        f0, c0, f1, c1 = _func_car_runs(w, t, p)
     for k in range(c0 + c1):
         c = w.car_snap[t, f0 + k if k < c0 else f1 + k - c0]
         u = 0.0

@@ -168,8 +168,9 @@ class World:
         self.car_pos = ti.field(vec2, (T, C))  # m
         self.car_stopped = ti.field(i32, (T, C))  # steps the car stood still
         self.car_near = ti.field(i32, (T, C))  # grid worlds: a robot sensed it last step
-        self.car_snap = ti.field(vec2, (T, C))  # m, in car-cell order in spatial worlds
-        car_cells = tc.bins**2 if self.spatial and self.has_cars else 0
+        self.car_snap = ti.field(vec2, (T, C))  # m, in car-cell order
+        self.car_snap_id = ti.field(i32, (T, C))  # the car in each slot of car_snap
+        car_cells = tc.bins**2 if self.has_cars else 0
         self.car_cell = ti.field(i32, (T, C) if car_cells else (1, 1))
         self.car_start = ti.field(i32, (T, car_cells + 1))
         # Spatial worlds: buildings binned for clearance, objects numbered in bin order

@@ -112,9 +112,9 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_CAR_RADIUS] = spec.car_radius_m
     fp[codes.FP_CAR_STEP] = spec.car_speed_mps * dt
     fp[codes.FP_CAR_SPACING] = car_spacing(spec.car_radius_m)
-    fp[codes.FP_CAR_REACH] = r.radius_m + r.sensor_range_m + spec.car_radius_m
-    if scene.spatial and spec.cars:
-        bins, cell = robot_cells(layout.side_m, car_reach_m(config))
+    fp[codes.FP_CAR_REACH] = car_cell_reach_m(config, False)
+    if spec.cars:
+        bins, cell = robot_cells(layout.side_m, car_cell_reach_m(config, scene.spatial))
         ip[codes.IP_CAR_BINS] = bins
         fp[codes.FP_CAR_BIN_INV] = 1.0 / cell
     if scene.spatial:
@@ -135,6 +135,14 @@ def car_reach_m(config: SimConfig) -> float:
     return kernels.traffic.car_reach(
         r.radius_m, r.sensor_range_m, r.camera_range_m, config.layout.car_radius_m
     )
+
+
+def car_cell_reach_m(config: SimConfig, spatial: bool) -> float:
+    """The reach car cells are sized for: the rays' in grid worlds (whose line of sight
+    tests every car), `car_reach_m` in spatial ones."""
+    r = config.robot
+    rays = r.radius_m + r.sensor_range_m + config.layout.car_radius_m
+    return car_reach_m(config) if spatial else rays
 
 
 def make_layouts(config: SimConfig, seeds: np.ndarray) -> list[Layout]:
@@ -236,7 +244,7 @@ def _traffic_capacity(config: SimConfig, layouts, scene: Scene):
     """The world's TrafficCapacity, or None without cars."""
     if not config.layout.cars:
         return None
-    bins = robot_cells(layouts[0].side_m, car_reach_m(config))[0] if scene.spatial else 1
+    bins = robot_cells(layouts[0].side_m, car_cell_reach_m(config, scene.spatial))[0]
     lanes = max(len(lay.lanes) for lay in layouts)
     return kernels.TrafficCapacity(_pow2(config.layout.cars), _pow2(lanes), bins)
 
@@ -344,7 +352,10 @@ def prepare(
         raise ConfigError("layout_index must give one layout per trial")
     if layout_index.max() >= len(layouts):
         raise ConfigError("layout_index refers to a layout that was not given")
-    if len({(lay.side_m, lay.nest_xy, lay.nest_radius_m) for lay in layouts}) > 1:
+    # One nest each: the kernels read it from the parameters, so it must be shared.
+    shared = (lambda lay: lay.nest_xy) if max(len(lay.nests) for lay in layouts) == 1 else None
+    keys = {(lay.side_m, lay.nest_radius_m, shared and shared(lay)) for lay in layouts}
+    if len(keys) > 1:
         raise ConfigError("layouts batched together must share arena side and nest")
     if config.layout.cars and any(len(lay.lanes) == 0 for lay in layouts):
         raise ConfigError("layout.cars needs a city: only the urban environment has streets")

@@ -12,7 +12,8 @@ A car's place on its lane is its arc length s in [0, perimeter) from the lane's 
 left corner, counter-clockwise. Cars are dealt to lanes round-robin over a seeded
 permutation of the lanes, spaced evenly round each lane from a seeded offset (a car that
 would sit on a robot's start slides along the lane to the nearest clear place within its
-share of the lane), and each lane's direction is seeded: all from the trial seed. A car
+share of the lane; a lane where one finds none draws a new offset), and each lane's
+direction is seeded: all from the trial seed. A car
 then stops for a step when its next place would come within a body of a robot or within
 `car_spacing` of the car ahead on its lane (kernels/traffic.py), so it never overlaps
 either.
@@ -31,6 +32,7 @@ from .rng import uniform
 CAR_GAP_M = 0.01  # clearance kept between cars of one lane beyond their bodies
 _S_LANES, _S_OFFSET, _S_DIRECTION = 700, 701, 702  # random streams (per trial)
 _SLIDE_M = 0.01  # a car whose start sits on a robot slides along its lane in these steps
+_OFFSET_DRAWS = 32  # offsets a lane may draw before its cars give up
 
 
 def urban_lanes(spec: LayoutSpec, nests: np.ndarray) -> np.ndarray:
@@ -129,29 +131,37 @@ def start_cars(
         )
     # Evenly spaced from a seeded offset; a car that would sit on a robot's start slides
     # along the lane, nearest first, within half the slack of its slot (so it keeps order
-    # and spacing).
-    offset = uniform(seeds[:, None], 0, lane, _S_OFFSET) * per[lane]
-    base = offset + per[lane] * rank / on_lane
-    slack = per[lane] / on_lane - need
-    s = np.mod(base, per[lane])
-    todo = np.ones((T, C), dtype=bool)
-    steps = np.arange(int(slack.max(initial=0.0) / 2 / _SLIDE_M) + 1) * _SLIDE_M
+    # and spacing); a lane with a car that finds no place draws a new offset.
     from scipy.spatial import cKDTree
 
     tree = cKDTree(np.asarray(robots, dtype=np.float64).reshape(-1, 2))
     rects = lanes[lane]
-    for shift in np.stack([steps, -steps], axis=1).ravel()[1:]:
-        idx = np.flatnonzero(todo & (np.abs(shift) <= slack / 2))
-        if not todo.any() or not len(idx):
-            if not todo.any():
-                break
-            continue
-        t_i, c_i = np.unravel_index(idx, (T, C))
-        cand = np.mod(base[t_i, c_i] + shift, per[lane[t_i, c_i]])
-        xy = lane_point(rects[t_i, c_i], cand)
-        ok = tree.query(xy)[0] >= clear_m
-        s[t_i[ok], c_i[ok]] = cand[ok]
-        todo[t_i[ok], c_i[ok]] = False
+    slack = per[lane] / on_lane - need
+    steps = np.arange(int(slack.max(initial=0.0) / 2 / _SLIDE_M) + 1) * _SLIDE_M
+    shifts = np.stack([steps, -steps], axis=1).ravel()[1:]
+    s = np.zeros((T, C))
+    todo = np.ones((T, C), dtype=bool)
+    for draw in range(_OFFSET_DRAWS):
+        offset = uniform(seeds[:, None], draw, lane, _S_OFFSET) * per[lane]
+        base = offset + per[lane] * rank / on_lane
+        placed = ~todo
+        for shift in shifts:
+            idx = np.flatnonzero(todo & ~placed & (np.abs(shift) <= slack / 2))
+            if len(idx) == 0:
+                if (placed | ~todo).all():
+                    break
+                continue
+            t_i, c_i = np.unravel_index(idx, (T, C))
+            cand = np.mod(base[t_i, c_i] + shift, per[lane[t_i, c_i]])
+            ok = tree.query(lane_point(rects[t_i, c_i], cand))[0] >= clear_m
+            s[t_i[ok], c_i[ok]] = cand[ok]
+            placed[t_i[ok], c_i[ok]] = True
+        # A lane is done when all its cars found a place; else all of them draw again.
+        failed = np.zeros((T, R), dtype=bool)
+        np.logical_or.at(failed, (np.repeat(np.arange(T), C), lane.ravel()), ~placed.ravel())
+        todo = failed[np.arange(T)[:, None], lane]
+        if not todo.any():
+            break
     if todo.any():
         raise ConfigError(f"no start for {C} cars keeps them {clear_m:g} m from the robots' starts")
     direction = np.where(uniform(seeds[:, None], 0, lane, _S_DIRECTION) < 0.5, 1, -1)

@@ -141,9 +141,7 @@ def test_the_front_ray_sees_a_car_ahead(world):
     for ahead in (0.05, 1.0):  # m from the robot's body to the car's
         car = [float(p[0]), float(p[1] + r + ahead)]
         w.car_pos[0, 0] = car
-        w.car_snap[0, 0] = car
-        if world == "spatial":  # file the car into its cell
-            kernel_harness.file_cars(w)
+        kernel_harness.file_cars(w)  # into its car cell
         kernel_harness.sense_robot0(w)
         readings[ahead] = [w.reading[0, 0, k] for k in range(3)] + [w.gap[0, 0]]
     assert readings[0.05][1] == pytest.approx(0.05, abs=1e-4)  # front ray: the car
