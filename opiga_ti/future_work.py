@@ -8,6 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from . import environments
 from .controllers import colour, title
 from .environments import title as env_title
 from .plots import Skip, bars, new_figure, objects_line
@@ -47,7 +48,11 @@ def traffic_effects(trials: pd.DataFrame) -> pd.DataFrame:
                     "cars": int(cars),
                     "trials": len(g),
                     "collected": g["collected"].mean(),
-                    "vs fewest cars": _effect_text(g["collected"].to_numpy(float), none),
+                    "vs fewest cars": (
+                        _effect_text(g["collected"].to_numpy(float), none)
+                        if cars != d[CARS].min()
+                        else "-"
+                    ),
                     "collisions": g["collisions"].mean(),
                     "car stop s per car": (
                         g["car_stop_s"].mean() / cars if cars and "car_stop_s" in g else 0.0
@@ -103,7 +108,9 @@ def fitness_effects(trials: pd.DataFrame) -> pd.DataFrame:
     fitness, and the collective minus individual difference."""
     t = _table(trials, "fitness", FITNESS)
     rows = []
-    for (env, n), g in t.groupby(["env", "population"], sort=False):
+    rank = {e: k for k, e in enumerate(environments.names())}
+    t = t.assign(_rank=t["env"].map(rank).fillna(len(rank)))
+    for (_, env, n), g in t.groupby(["_rank", "env", "population"]):
         a = g[g[FITNESS] == "collective"]["collected"].to_numpy(float)
         b = g[g[FITNESS] == "individual"]["collected"].to_numpy(float)
         if len(a) == 0 or len(b) == 0:
@@ -127,7 +134,8 @@ def fig_fitness(data: RunData):
     """Objects collected with individual and collective fitness, per environment and
     population."""
     t = _table(data.trials["fitness"], "fitness", FITNESS)
-    envs = list(dict.fromkeys(t["env"]))
+    envs = [e for e in environments.names() if e in set(t["env"])]
+    envs += [e for e in dict.fromkeys(t["env"]) if e not in envs]
     fig = new_figure(4.2 * len(envs), 4.2)
     axes = np.atleast_1d(fig.subplots(1, len(envs)))
     modes = [m for m in MODES if m in set(t[FITNESS])]

@@ -78,7 +78,7 @@ def start_positions(layout: Layout, n: int, radius: float, gap: float) -> np.nda
         out[k :: len(nests)] = _rings(layout, len(range(k, n, len(nests))), radius, gap, centre)
     from scipy.spatial import cKDTree
 
-    if len(cKDTree(out).query_pairs(2.0 * radius + gap - 1e-6)):
+    if len(cKDTree(out).query_pairs(0.999 * (2.0 * radius + gap))):  # float32 rounding
         raise ConfigError(
             f"cannot place {n} robots round {len(nests)} nests in the {layout.env} arena:"
             " the nests' start rings overlap"
