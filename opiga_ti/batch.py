@@ -3,12 +3,20 @@ access to the block of it a run uses (`Batch`)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from . import kernels
 from .config import SimConfig
 
 _WORLDS: dict = {}
+
+
+def pow2(n: int, least: int = 1) -> int:
+    """The least power of two >= n and >= least: world capacities, so that runs of
+    nearby sizes share a world and its compiled kernels."""
+    return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
 
 
 def get_world(capacity: tuple) -> kernels.World:

@@ -13,17 +13,18 @@ import numpy as np
 import pandas as pd
 
 from . import controllers, kernels
-from .batch import Batch, get_world
+from .batch import Batch, get_world, pow2
 from .config import SimConfig, steps
 from .environments import generate_layout
 from .errors import ConfigError
 from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout
+from .nests_cars import car_cell_reach_m, car_start_xy, reset_cars, reset_nests, traffic_capacity
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
 from .spatial import robot_cells
 from .tables import car_table, object_table, robot_table, trace_table, trial_table
-from .traffic import car_spacing, start_cars
+from .traffic import car_spacing
 from .values import convert, seed_array
 
 codes = kernels.codes
@@ -31,10 +32,6 @@ _S_START_HEADING = 900
 _COMPASS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # headings 0..270 deg
 PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
 PROGRESS_EVERY = 1024  # steps between progress callbacks
-
-
-def _pow2(n: int, least: int = 1) -> int:
-    return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
 
 
 @dataclass
@@ -129,22 +126,6 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     world.ip.from_numpy(ip)
 
 
-def car_reach_m(config: SimConfig) -> float:
-    """Centre distance (m) under which a robot senses a car (kernels/traffic.py)."""
-    r = config.robot
-    return kernels.traffic.car_reach(
-        r.radius_m, r.sensor_range_m, r.camera_range_m, config.layout.car_radius_m
-    )
-
-
-def car_cell_reach_m(config: SimConfig, spatial: bool) -> float:
-    """The reach car cells are sized for: the rays' in grid worlds (whose line of sight
-    tests every car), `car_reach_m` in spatial ones."""
-    r = config.robot
-    rays = r.radius_m + r.sensor_range_m + config.layout.car_radius_m
-    return car_reach_m(config) if spatial else rays
-
-
 def make_layouts(config: SimConfig, seeds: np.ndarray) -> list[Layout]:
     """One layout shared by all trials, or one per trial when `regenerate_layout`."""
     if config.regenerate_layout:
@@ -179,9 +160,9 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         nav[k, :g, :g] = scene.nav[k]
     world.n_obj.from_numpy(n_obj)
     world.has_buildings.from_numpy(has_buildings)
-    _reset_nests(world, layouts, scene)
+    reset_nests(world, layouts, scene)
     if world.has_cars:
-        _reset_cars(world, batch, layouts, scene, config)
+        reset_cars(world, batch, layouts, scene, config)
     (world.nav_code if scene.spatial else world.nav).from_numpy(nav)
     world.home_steps.from_numpy(HOME_STEPS)
     if not scene.spatial:
@@ -238,74 +219,6 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     rid = np.zeros(world.rid.shape, dtype=np.int32)
     rid[:] = np.arange(cap_n)[None, :]
     world.rid.from_numpy(rid)
-
-
-def _traffic_capacity(config: SimConfig, layouts, scene: Scene):
-    """The world's TrafficCapacity, or None without cars."""
-    if not config.layout.cars:
-        return None
-    bins = robot_cells(layouts[0].side_m, car_cell_reach_m(config, scene.spatial))[0]
-    lanes = max(len(lay.lanes) for lay in layouts)
-    return kernels.TrafficCapacity(_pow2(config.layout.cars), _pow2(lanes), bins)
-
-
-def _car_start_xy(batch: Batch) -> np.ndarray:
-    """(T, C, 2) the cars' places before the first step."""
-    from .traffic import lane_point
-
-    cars = batch.cars
-    lanes = np.stack([batch.layouts[k].lanes for k in batch.layout_index])
-    t = np.arange(batch.n_trials)[:, None]
-    return lane_point(lanes[t, cars["lane"]], cars["s"]).astype(np.float32)
-
-
-def _reset_nests(world, layouts, scene: Scene) -> None:
-    """Nest centres per layout and, with several nests, each homing cell's nest."""
-    nest = np.zeros(world.nest.shape + (2,), dtype=np.float32)
-    n_nests = np.zeros(world.n_nests.shape, dtype=np.int32)
-    nest_of = np.zeros(world.nest_of.shape, dtype=np.int32)
-    for k, layout in enumerate(layouts):
-        nest[k, : len(layout.nests)] = layout.nests
-        n_nests[k] = len(layout.nests)
-        if scene.nest_of[k] is not None:
-            g = scene.nest_of[k].shape[0]
-            nest_of[k, :g, :g] = scene.nest_of[k]
-    world.nest.from_numpy(nest)
-    world.n_nests.from_numpy(n_nests)
-    world.nest_of.from_numpy(nest_of)
-
-
-def _reset_cars(world, batch: Batch, layouts, scene: Scene, config: SimConfig) -> None:
-    """Lanes per layout and every trial's cars at step 0 (opiga_ti.traffic.start_cars)."""
-    lane = np.zeros(world.lane.shape + (4,), dtype=np.float32)
-    for k, layout in enumerate(layouts):
-        lane[k, : len(layout.lanes)] = layout.lanes
-    world.lane.from_numpy(lane)
-    T, C = batch.n_trials, config.layout.cars  # noqa: N806
-    cars = {name: np.zeros((T, C), np.int32) for name in ("lane", "direction", "ahead")}
-    cars["s"] = np.zeros((T, C))
-    for k, layout in enumerate(layouts):
-        mine = batch.layout_index == k
-        if mine.any():
-            clear = config.robot.radius_m + config.layout.car_radius_m + 0.005
-            part = start_cars(
-                layout.lanes, C, config.layout, batch.seeds[mine], scene.starts[k], clear
-            )
-            for name, value in part.items():
-                cars[name][mine] = value
-    for name, field_name in (
-        ("lane", "car_lane"),
-        ("direction", "car_dir"),
-        ("ahead", "car_ahead"),
-        ("s", "car_s"),
-    ):
-        f = getattr(world, field_name)
-        full = np.zeros(f.shape, dtype=np.float32 if name == "s" else np.int32)
-        full[:T, :C] = cars[name]
-        f.from_numpy(full)
-    world.car_stopped.fill(0)
-    world.car_near.fill(1)  # step 0: every car tests the robots
-    batch.cars = cars
 
 
 def prepare(
@@ -371,18 +284,18 @@ def prepare(
     if learning_time_s.shape != (config.n_trials,) or not (learning_time_s > 0).all():
         raise ConfigError("learning_time_s must give one positive value per trial")
     scene = build_scene(config, layouts)
-    cap_n = _pow2(config.n_robots, 4)
+    cap_n = pow2(config.n_robots, 4)
     capacity = (
         # Small runs share one world (and its compiled kernels): at least 4096 robot slots.
-        _pow2(config.n_trials, max(1, 4096 // cap_n)),
+        pow2(config.n_trials, max(1, 4096 // cap_n)),
         cap_n,
-        _pow2(max(len(lay.objects) for lay in layouts), 8),
-        _pow2(len(layouts)),
+        pow2(max(len(lay.objects) for lay in layouts), 8),
+        pow2(len(layouts)),
         scene.grid_capacity,
         scene.spatial_capacity(),
         controller.fields(),
-        _pow2(scene.nests),
-        _traffic_capacity(config, layouts, scene),
+        pow2(scene.nests),
+        traffic_capacity(config, layouts, scene),
     )
     world = get_world(capacity)
     batch = Batch(world, config, seeds)
@@ -464,7 +377,7 @@ def simulate(
         )
         if world.has_cars:
             pos = world.car_pos.to_numpy()[: batch.n_trials, : config.layout.cars]
-            car_frames.append((step, pos if step else _car_start_xy(batch)))
+            car_frames.append((step, pos if step else car_start_xy(batch)))
 
     kernel_s = 0.0
     t_start = time.perf_counter()
