@@ -13,8 +13,8 @@ Cases (all on one machine, one run, so ratios compare):
   the cores it kept busy (CPU time over wall time: on a shared machine the wall
   time drifts with what the host gives, the CPU time much less);
 - traffic (in the first regime): the paper-regime case with `--cars` cars per trial
-  (opiga_ti.traffic), every controller, beside its car-free row; and each Urban scaling
-  case again with `--scaling-cars` cars.
+  (opiga_ti.traffic), every controller, alternating with the same case without cars;
+  and each Urban scaling case again with `--scaling-cars` cars.
 
 Each case is timed `--repeat` times after a warm-up run (which compiles); the
 median is reported. Scaling cases under 10^5 robots are timed more often (up to
@@ -121,6 +121,30 @@ def scaling_case(
     return rec
 
 
+def traffic_case(config: SimConfig, cars: int, arch: str, repeat: int) -> dict:
+    """`config` with `cars` cars per trial against itself without, `repeat` alternating
+    pairs (so a drift of the machine hits both alike); the record of the runs with cars,
+    with the medians of the pairs' throughput ratio (`vs_no_cars`) and CPU-time ratio
+    (`cpu_vs_no_cars`, without over with cars: above 1 is faster)."""
+    with_cars = config.replace(layout=dataclasses.replace(config.layout, cars=cars))
+    ratios, cpu_ratios, records = [], [], []
+    for _ in range(repeat):
+        free = time_case(config, arch, 1)
+        rec = time_case(with_cars, arch, 1)
+        ratios.append(rec["robot_steps_per_s"] / free["robot_steps_per_s"])
+        cpu_ratios.append(free["cpu_ns_per_robot_step"] / rec["cpu_ns_per_robot_step"])
+        records.append(rec)
+    rec = sorted(records, key=lambda r: r["robot_steps_per_s"])[len(records) // 2]
+    rec.update(
+        case="traffic",
+        cars=cars,
+        vs_no_cars=statistics.median(ratios),
+        cpu_vs_no_cars=statistics.median(cpu_ratios),
+        pairs=len(ratios),
+    )
+    return rec
+
+
 def paper_regime(duration_s: float, trials: int) -> SimConfig:
     return SimConfig(env="urban", n_robots=15, n_trials=trials, duration_s=duration_s)
 
@@ -203,18 +227,18 @@ def main(argv=None) -> int:
                 f"{100 * rec['python_share']:>8.1f}%"
             )
     if args.cars:
-        print(f"\ntraffic ({regimes[0]}): the paper-regime case with {args.cars} cars per trial")
+        print(
+            f"\ntraffic ({regimes[0]}): the paper-regime case with {args.cars} cars per trial, "
+            "alternating with the same case without cars; medians of the pairs' ratios"
+        )
         for alg in controllers.names():
-            free = next(r for r in records if r["controller"] == alg and r["regime"] == regimes[0])
-            config = base.replace(algorithm=alg)
-            config = config.replace(layout=dataclasses.replace(config.layout, cars=args.cars))
-            rec = time_case(config, args.arch, args.repeat)
-            ratio = rec["robot_steps_per_s"] / free["robot_steps_per_s"]
-            rec.update(case="traffic", regime=regimes[0], cars=args.cars, vs_no_cars=ratio)
+            rec = traffic_case(base.replace(algorithm=alg), args.cars, args.arch, args.repeat)
+            rec["regime"] = regimes[0]
             records.append(rec)
             print(
                 f"{'traffic':<24} {regimes[0]:<9} {alg:<8} "
-                f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {ratio:.2f} x without cars"
+                f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {rec['vs_no_cars']:.2f} x without "
+                f"cars (CPU time per robot-step {rec['cpu_vs_no_cars']:.2f} x)"
             )
     full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
     print(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of wall time")

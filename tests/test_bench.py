@@ -13,6 +13,7 @@ from opiga_ti.controllers import names
 def test_bench_quick_writes_every_case(tmp_path, capsys):
     out = tmp_path / "bench.json"
     args = ["--trials", "4", "--duration", "2", "--repeat", "1", "--scaling", "2000"]
+    args += ["--cars", "0", "--scaling-cars", "0"]  # traffic rows: the test below
     rc = main([*args, "--scaling-steps", "20", "--json", str(out)])
     assert rc == 0
     records = json.loads(out.read_text())
@@ -34,6 +35,14 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     assert all(0 < r["cores"] <= (os.cpu_count() or 1) + 0.25 for r in scaling)
     assert all(r["repeats"] == 10 for r in scaling)  # 2000 robots: 10x --repeat 1
     assert "scaling (paper): one trial" in capsys.readouterr().out
+
+
+def test_a_traffic_row_pairs_runs_with_and_without_cars():
+    from opiga_ti.bench import paper_regime, traffic_case
+
+    rec = traffic_case(paper_regime(1.0, 4).replace(algorithm="crw"), 3, "cpu", 2)
+    assert rec["case"] == "traffic" and rec["cars"] == 3 and rec["pairs"] == 2
+    assert rec["vs_no_cars"] > 0 and rec["cpu_vs_no_cars"] > 0
 
 
 def test_small_scaling_cases_repeat_more():

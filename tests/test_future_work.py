@@ -13,7 +13,7 @@ from opiga_ti.arenas import generate
 from opiga_ti.cli import run_cli
 from opiga_ti.errors import ConfigError
 from opiga_ti.figures import build_all
-from opiga_ti.layouts import LayoutSpec, nearest_nest, rect_distance
+from opiga_ti.layouts import Layout, LayoutSpec, nearest_nest, rect_distance
 from opiga_ti.simulator import prepare, simulate
 from opiga_ti.sweep import main as sweep_main
 from opiga_ti.traffic import boundary_distance, car_spacing, lane_point, urban_lanes
@@ -186,3 +186,19 @@ def test_traffic_and_fitness_experiments_run_in_the_quick_preset(tmp_path):
     assert {"fig_traffic.png", "fig_fitness.png"} <= written
     report = (out / "report.md").read_text()
     assert "## Traffic: cars" in report and "## Fitness: individual against collective" in report
+
+
+def test_a_layout_file_lists_its_own_nests(tmp_path):
+    """Nests given as a list (a layout file's `nests`) are homed to and delivered into."""
+    base = generate("rn", 11, LayoutSpec(side_m=4.0, n_objects=40))
+    data = base.to_dict()
+    data.update(nest_xy=[0.8, 0.8], nests=[[0.8, 0.8], [3.2, 3.2]])
+    path = tmp_path / "two_nests.json"
+    path.write_text(Layout.from_dict(data).to_json())
+    layout = Layout.load(path)
+    assert layout.nests.tolist() == [[0.8, 0.8], [3.2, 3.2]]
+    config = SimConfig(env="rn", algorithm="crw", n_robots=8, n_trials=1, duration_s=30.0,
+                       layout=LayoutSpec(side_m=4.0))  # fmt: skip
+    result = simulate(config, layouts=[layout])
+    dropped = result.objects["dropped_nest"]
+    assert set(dropped[dropped >= 0]) == {0, 1}
