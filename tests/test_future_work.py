@@ -191,8 +191,11 @@ def test_traffic_and_fitness_experiments_run_in_the_quick_preset(tmp_path):
 def test_a_layout_file_lists_its_own_nests(tmp_path):
     """Nests given as a list (a layout file's `nests`) are homed to and delivered into."""
     base = generate("rn", 11, LayoutSpec(side_m=4.0, n_objects=40))
+    nests = np.array([[0.8, 0.8], [3.2, 3.2]])
+    keep = nearest_nest(base.objects, nests)[0] > base.nest_radius_m + base.object_radius_m
     data = base.to_dict()
-    data.update(nest_xy=[0.8, 0.8], nests=[[0.8, 0.8], [3.2, 3.2]])
+    data.update(nest_xy=[0.8, 0.8], nests=nests.tolist(), objects=base.objects[keep].tolist(),
+                cluster_of=base.cluster_of[keep].tolist())  # fmt: skip
     path = tmp_path / "two_nests.json"
     path.write_text(Layout.from_dict(data).to_json())
     layout = Layout.load(path)
