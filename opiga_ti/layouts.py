@@ -68,8 +68,9 @@ class LayoutSpec(Strict):
             "nests_per_side": (self.nests_per_side >= 1, ">= 1"),
             "cars": (self.cars >= 0, ">= 0"),
             "car_speed_mps": (self.car_speed_mps >= 0, ">= 0"),
-            "car_radius_m": (
-                0 < self.car_radius_m < self.street_width_m / 4,
+            "car_radius_m": (  # with cars, under a quarter street (a lane's clearance)
+                self.car_radius_m > 0
+                and (self.cars == 0 or self.car_radius_m < self.street_width_m / 4),
                 "in (0, street_width_m / 4): a lane is a quarter street from a block",
             ),
         }

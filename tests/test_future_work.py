@@ -153,7 +153,8 @@ def test_cars_need_a_city_and_fit_their_lanes():
     with pytest.raises(ConfigError, match="needs a city"):
         simulate(SimConfig(env="rn", n_trials=1, duration_s=1.0, layout=LayoutSpec(cars=2)))
     with pytest.raises(ConfigError, match="street_width_m / 4"):
-        LayoutSpec(car_radius_m=0.08)
+        LayoutSpec(cars=1, car_radius_m=0.08)
+    LayoutSpec(car_radius_m=0.08, street_width_m=0.2)  # no cars: any positive radius
     per_lane = 2 * 2 * (2 / 3 - 0.3 + 0.15)
     too_many = 8 * int(per_lane / car_spacing(0.06) + 1)
     with pytest.raises(ConfigError, match="do not fit"):

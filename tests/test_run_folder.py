@@ -14,7 +14,7 @@ from opiga_ti import chunks as chunking
 from opiga_ti import figures, runs, sweep
 from opiga_ti.cli import run_cli
 from opiga_ti.config import SimConfig
-from opiga_ti.experiments import Cell, experiment_names
+from opiga_ti.experiments import Cell, experiment_names, setting_column
 from opiga_ti.regimes import in_regime
 
 EXPERIMENTS = experiment_names()
@@ -78,6 +78,7 @@ def test_split_chunks_give_every_planned_row(split_run, name):
     assert len(trials) == sum(c.n_trials for c in cells)
     # Every (cell, trial) once: no chunk overwrote another.
     keys = ["phase", "algorithm", "env", "population", "learning_time_s", "recognition_per_s"]
+    keys += sorted({setting_column(k) for c in cells for k, _ in c.settings})  # traffic, ...
     keys.append("trial")
     assert not trials.duplicated(keys).any()
     chunks = chunking.plan_chunks(cells, base, grid.memory_budget_mb)
