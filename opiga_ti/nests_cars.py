@@ -38,10 +38,10 @@ def traffic_capacity(config: SimConfig, layouts, scene: Scene):
     return kernels.TrafficCapacity(pow2(config.layout.cars), pow2(lanes), bins)
 
 
-def car_start_xy(batch: Batch) -> np.ndarray:
+def car_start_xy(batch: Batch, layouts) -> np.ndarray:
     """(T, C, 2) the cars' places before the first step."""
     cars = batch.cars
-    lanes = np.stack([batch.layouts[k].lanes for k in batch.layout_index])
+    lanes = np.stack([layouts[k].lanes for k in batch.layout_index])
     t = np.arange(batch.n_trials)[:, None]
     return lane_point(lanes[t, cars["lane"]], cars["s"]).astype(np.float32)
 
@@ -90,6 +90,10 @@ def reset_cars(world, batch: Batch, layouts, scene: Scene, config: SimConfig) ->
         full = np.zeros(f.shape, dtype=np.float32 if name == "s" else np.int32)
         full[:T, :C] = cars[name]
         f.from_numpy(full)
+    # Step 0's places: a car that does not move in the first step keeps them.
+    pos = np.zeros(world.car_pos.shape + (2,), dtype=np.float32)
+    batch.cars = cars
+    pos[:T, :C] = car_start_xy(batch, layouts)
+    world.car_pos.from_numpy(pos)
     world.car_stopped.fill(0)
     world.car_near.fill(1)  # step 0: every car tests the robots
-    batch.cars = cars

@@ -19,7 +19,7 @@ from .environments import generate_layout
 from .errors import ConfigError
 from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout
-from .nests_cars import car_cell_reach_m, car_start_xy, reset_cars, reset_nests, traffic_capacity
+from .nests_cars import car_cell_reach_m, reset_cars, reset_nests, traffic_capacity
 from .rng import trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
 from .spatial import robot_cells
@@ -377,7 +377,7 @@ def simulate(
         )
         if world.has_cars:
             pos = world.car_pos.to_numpy()[: batch.n_trials, : config.layout.cars]
-            car_frames.append((step, pos if step else car_start_xy(batch)))
+            car_frames.append((step, pos))
 
     kernel_s = 0.0
     t_start = time.perf_counter()
