@@ -88,7 +88,8 @@ FP_CAR_STEP = 40  # m a car drives per step
 FP_CAR_SPACING = 41  # m of lane kept between a car and the car ahead (centre to centre)
 FP_CAR_BIN_INV = 42  # 1 / car-cell side (m), spatial worlds
 FP_CAR_REACH = 43  # m, centre distance under which a robot's rays or body can touch a car
-N_FP = 44
+FP_RECOGNISE_SIGHTING = 44  # probability that a sighting (an object coming into view) is recognised
+N_FP = 45
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration
@@ -110,7 +111,29 @@ IP_ROBOT_BINS = 15  # robot cells per side
 IP_COMPASS = 16  # 1: every heading is 0, 90, 180 or 270 degrees (robot.headings = "compass4")
 IP_CARS = 17  # cars per trial
 IP_CAR_BINS = 18  # car cells per side, spatial worlds
-N_IP = 19
+IP_DETECTION = 19  # DETECT_* below: how an object in view is recognised
+IP_DWELL_STEPS = 20  # steps an object must stay in view to be recognised (detection "dwell")
+IP_COLLISION_STOP = 21  # steps a robot stands still at each collision onset
+IP_ENERGY_OUT = 22  # ENERGY_OUT_* below: OPI-GA's reaction when energy runs out
+IP_ZERO_FIT = 23  # ZERO_FIT_* below: OPI-GA's collision term of the fitness
+IP_WINDOW_CREDIT = 24  # CREDIT_* below: which strategy the +-step window update credits
+N_IP = 25
+
+# robot.detection
+DETECT_PER_SECOND = 0
+DETECT_PER_SIGHTING = 1
+DETECT_DWELL = 2
+# opiga.energy_out
+ENERGY_OUT_RESET_RESAMPLE = 0
+ENERGY_OUT_BOOST_ONCE = 1
+ENERGY_OUT_BOOST_NO_RESAMPLE = 2
+# opiga.zero_collision_fitness: a1 c_g + (0 | a2 / max(e_g, 1) | a2 / (1 + e_g))
+ZERO_FIT_AS_PRINTED = 0
+ZERO_FIT_AS_ONE = 1
+ZERO_FIT_ONE_PLUS = 2
+# opiga.window_credit: the strategy current at the tick, or the one that ran the window
+CREDIT_AT_TICK = 0
+CREDIT_RUNNING = 1
 
 # Benchmark-only switches that compile a phase out (kernels take them as templates).
 ABLATE_RAYS = 1  # no static-obstacle ray tracing
