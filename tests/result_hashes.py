@@ -1,0 +1,97 @@
+"""Hashes of simulate()'s result tables over a fixed set of check configs.
+
+A refactor or a speed change must leave them unchanged; a change of a modelling default
+must leave them unchanged once `READINGS` selects the old reading. Run from the project
+root:
+
+    python -m tests.result_hashes            # print {config: {table: sha256}} as JSON
+    python -m tests.result_hashes --check FILE   # compare with a saved print; exit 1 if any differ
+
+The check configs are every built-in algorithm in RN and Urban (10 robots, 2 trials,
+120 s), in the paper regime of the profile in `PROFILE` and in the ideal regime.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import sys
+
+import pandas as pd
+
+# The readings the check configs select, as (section, key) -> value: the readings the
+# hashes were first taken with, so a new default elsewhere leaves them unchanged.
+READINGS: dict[tuple[str, str], object] = {}
+PROFILE = None  # None: the package's paper profile
+ALGORITHMS = ("crw", "levy", "opiga", "las", "scaam")
+ENVS = ("rn", "urban")
+TABLES = ("trials", "robots", "objects", "generations")
+TIMING_COLUMNS = ("kernel_s", "python_s", "total_s", "cpu_s", "throughput_robot_steps_per_s")
+
+
+def check_configs():
+    """{name: SimConfig} of the check configs."""
+    import dataclasses
+
+    from opiga_ti import SimConfig
+    from opiga_ti.regimes import in_regime
+
+    configs = {}
+    for regime in ("paper", "ideal"):
+        for env in ENVS:
+            for alg in ALGORITHMS:
+                base = SimConfig(
+                    env=env, algorithm=alg, n_robots=10, n_trials=2, duration_s=120.0, seed=5
+                )
+                c = in_regime(base, regime, PROFILE if regime == "paper" else None)
+                for (section, key), value in READINGS.items():
+                    c = c.replace(
+                        **{section: dataclasses.replace(getattr(c, section), **{key: value})}
+                    )
+                configs[f"{regime}/{env}/{alg}"] = c
+    return configs
+
+
+def table_hash(frame: pd.DataFrame | None) -> str:
+    if frame is None:
+        return "none"
+    frame = frame.drop(columns=[c for c in TIMING_COLUMNS if c in frame.columns])
+    digest = hashlib.sha256(pd.util.hash_pandas_object(frame, index=True).to_numpy().tobytes())
+    digest.update(",".join(map(str, frame.columns)).encode())
+    return digest.hexdigest()[:16]
+
+
+def hashes() -> dict:
+    from opiga_ti import kernels, simulate
+
+    kernels.init("cpu")
+    out = {}
+    for name, config in check_configs().items():
+        result = simulate(config)
+        out[name] = {t: table_hash(getattr(result, t)) for t in TABLES}
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--check", help="a saved print to compare with")
+    args = parser.parse_args(argv)
+    now = hashes()
+    if args.check is None:
+        print(json.dumps(now, indent=1, sort_keys=True))
+        return 0
+    with open(args.check) as f:
+        saved = json.load(f)
+    differ = [
+        f"{name}: {table}"
+        for name in sorted(saved)
+        for table in TABLES
+        if now.get(name, {}).get(table) != saved[name][table]
+    ]
+    print("\n".join(differ) if differ else f"all {len(saved)} configs identical")
+    return 1 if differ else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
