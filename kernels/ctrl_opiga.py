@@ -5,12 +5,21 @@ numpy at generation boundaries (`opiga_ti.controllers.opiga`).
 
 Two kernel controllers: `OPIGA`, the paper's individual fitness (a robot's own
 deliveries), and `OPIGA_COLLECTIVE` (`opiga.fitness = "collective"`), where the
-deliveries term is the trial's mean over its robots (`TEAM_FIELDS`)."""
+deliveries term is the trial's mean over its robots (`TEAM_FIELDS`).
+
+Readings of the paper's ambiguous lines are run-time parameters (`ip`, filled by
+`opiga_ti.controllers.opiga`; 0 is the project's first reading in each):
+`IP_ENERGY_OUT` (what energy running out does, `_func_opiga_search`), `IP_ZERO_FIT`
+(the fitness's collision term at e_g = 0, `_func_collision_term`) and `IP_WINDOW_CREDIT`
+(which strategy the +-0.02 window update credits, `_func_opiga_clock`)."""
 
 from .backend import ti
 from .codes import (
     CIRCULAR,
     CORRELATED,
+    CREDIT_RUNNING,
+    ENERGY_OUT_BOOST_NO_RESAMPLE,
+    ENERGY_OUT_BOOST_ONCE,
     EV_ENERGY_OUT,
     EV_STRATEGY_END,
     FORWARD,
@@ -20,12 +29,17 @@ from .codes import (
     FP_DT,
     FP_PMF_STEP,
     IP_CRW_EVERY,
+    IP_ENERGY_OUT,
     IP_WINDOW,
+    IP_WINDOW_CREDIT,
+    IP_ZERO_FIT,
     N_STRATEGIES,
     S_CIRCLE_DIR,
     S_RESAMPLE_ENERGY,
     S_RESAMPLE_FIND,
     S_RESAMPLE_WINDOW,
+    ZERO_FIT_AS_ONE,
+    ZERO_FIT_ONE_PLUS,
 )
 from .controller import FieldSpec, KernelController
 from .geometry import _func_left, _func_right
@@ -35,8 +49,14 @@ from .steering import _func_crw_turn
 FIELDS = (
     FieldSpec("pmf", extra=(N_STRATEGIES,), reset=1.0 / N_STRATEGIES),  # strategy PMF
     FieldSpec("succ", "i32", (N_STRATEGIES,)),  # finds per strategy
-    FieldSpec("found", "i32"),  # finds this generation
+    FieldSpec("found", "i32"),  # finds over the trial (C summed)
     FieldSpec("found_win", "i32"),  # 1 if a find in the current strategy window
+    # The strategy the window update credits (window_credit "running"): the one drawn at
+    # the window's start, or the one running at the window's first find.
+    FieldSpec("win_strategy", "i32"),
+    # energy_out "boost_once": 1 once this energy-out was boosted, until E > 0 again or
+    # the next generation.
+    FieldSpec("spent", "i32"),
     FieldSpec("energy"),
     FieldSpec("e0"),  # energy reward (a gene)
     FieldSpec("penalty"),  # energy per s (a gene)
@@ -56,24 +76,39 @@ TEAM_FIELDS = (
 
 
 @ti.func
+def _func_collision_term(w: ti.template(), e):
+    """The fitness's collision term for e collisions (i32), by `IP_ZERO_FIT`:
+    a2 / e, 0 at e = 0 (as printed); a2 / max(e, 1); a2 / (1 + e). The numpy twin is
+    `opiga_ti.controllers.opiga.collision_term`."""
+    a2 = w.fp[FP_ALPHA_COLLISION]
+    mode = w.ip[IP_ZERO_FIT]
+    term = 0.0
+    if mode == ZERO_FIT_ONE_PLUS:
+        term = a2 / (1.0 + ti.cast(e, ti.f32))
+    elif e > 0:
+        term = a2 / ti.cast(e, ti.f32)
+    elif mode == ZERO_FIT_AS_ONE:
+        term = a2
+    return term
+
+
+@ti.func
 def _func_fitness_with(w: ti.template(), t, j, c):
-    """a1 c + a2 / e_g (a1 c when e_g = 0) for robot j, with deliveries term c (f32)."""
-    f = w.fp[FP_ALPHA_COLLECT] * c
-    if w.e_g[t, j] > 0:
-        f += w.fp[FP_ALPHA_COLLISION] / ti.cast(w.e_g[t, j], ti.f32)
-    return f
+    """a1 c + the collision term of robot j's e_g, with deliveries term c (f32)."""
+    # As printed, e_g = 0 adds 0.0, which leaves f (>= 0) bit for bit unchanged.
+    return w.fp[FP_ALPHA_COLLECT] * c + _func_collision_term(w, w.e_g[t, j])
 
 
 @ti.func
 def _func_fitness(w: ti.template(), t, j):
-    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0): the paper's fitness, as printed."""
+    """F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0, as printed; `IP_ZERO_FIT`)."""
     return _func_fitness_with(w, t, j, ti.cast(w.c_g[t, j], ti.f32))
 
 
 @ti.func
 def _func_fitness_team(w: ti.template(), t, j):
-    """F = a1 C_team / N + a2 / e_g (a1 C_team / N when e_g = 0): collective fitness,
-    C_team the deliveries of trial t's N robots this generation, e_g robot j's own."""
+    """F = a1 C_team / N + the collision term of e_g: collective fitness, C_team the
+    deliveries of trial t's N robots this generation, e_g robot j's own."""
     c = ti.cast(w.team_c_g[t], ti.f32) / ti.cast(w.team_n[t], ti.f32)
     return _func_fitness_with(w, t, j, c)
 
@@ -140,11 +175,16 @@ def _func_pmf_resample(w: ti.template(), t, i, step, stream):
 
 @ti.func
 def _func_opiga_clock(w: ti.template(), t, i, step):
-    """Strategy-duration boundary: the +-step PMF update, then a fresh strategy."""
+    """Strategy-duration boundary: the +-step PMF update, then a fresh strategy.
+
+    The update credits the strategy current at the tick (`CREDIT_AT_TICK`) or the one
+    that ran the window (`CREDIT_RUNNING`: `win_strategy`, see `FIELDS`)."""
     window = w.ip[IP_WINDOW]
     if step % window == 0:
         if step > 0:
             s = w.strategy[t, i]
+            if w.ip[IP_WINDOW_CREDIT] == CREDIT_RUNNING:
+                s = w.win_strategy[t, i]
             delta = w.fp[FP_PMF_STEP]
             if w.found_win[t, i] == 0:
                 delta = -delta
@@ -152,6 +192,7 @@ def _func_opiga_clock(w: ti.template(), t, i, step):
             _func_pmf_normalise(w, t, i)
             w.events[t, i] |= EV_STRATEGY_END
         _func_pmf_resample(w, t, i, step, S_RESAMPLE_WINDOW)
+        w.win_strategy[t, i] = w.strategy[t, i]
         w.found_win[t, i] = 0
         w.turn_sign[t, i] = (
             1 if _func_uniform(w.tseed[t], w.rid[t, i], step, S_CIRCLE_DIR) < 0.5 else -1
@@ -160,14 +201,28 @@ def _func_opiga_clock(w: ti.template(), t, i, step):
 
 @ti.func
 def _func_opiga_search(w: ti.template(), t, i, step):
-    """Energy bookkeeping and the current strategy's heading, while searching."""
+    """Energy bookkeeping and the current strategy's heading, while searching.
+
+    Energy out (E <= 0, penalty > 0), by `IP_ENERGY_OUT`: P(forward) x boost and
+    renormalise, then resample and E = E(0) (`ENERGY_OUT_RESET_RESAMPLE`); E = E(0)
+    only (`ENERGY_OUT_BOOST_NO_RESAMPLE`); or nothing more (`ENERGY_OUT_BOOST_ONCE`,
+    Algorithm 2 lines 11-12 as printed): E keeps falling, and `spent` holds off a new
+    boost until E is above 0 again (a find) or the generation restarts it."""
     w.energy[t, i] -= w.penalty[t, i] * w.fp[FP_DT]
+    mode = w.ip[IP_ENERGY_OUT]
     if w.energy[t, i] <= 0.0 and w.penalty[t, i] > 0.0:
-        w.pmf[t, i, FORWARD] = w.pmf[t, i, FORWARD] * w.fp[FP_BOOST]
-        _func_pmf_normalise(w, t, i)
-        _func_pmf_resample(w, t, i, step, S_RESAMPLE_ENERGY)
-        w.energy[t, i] = w.e0[t, i]
-        w.events[t, i] |= EV_ENERGY_OUT
+        if mode != ENERGY_OUT_BOOST_ONCE or w.spent[t, i] == 0:
+            w.pmf[t, i, FORWARD] = w.pmf[t, i, FORWARD] * w.fp[FP_BOOST]
+            _func_pmf_normalise(w, t, i)
+            if mode == ENERGY_OUT_BOOST_ONCE:
+                w.spent[t, i] = 1
+            else:
+                if mode != ENERGY_OUT_BOOST_NO_RESAMPLE:
+                    _func_pmf_resample(w, t, i, step, S_RESAMPLE_ENERGY)
+                w.energy[t, i] = w.e0[t, i]
+            w.events[t, i] |= EV_ENERGY_OUT
+    elif w.energy[t, i] > 0.0:
+        w.spent[t, i] = 0
     s = w.strategy[t, i]
     window = w.ip[IP_WINDOW]
     quarter = ti.max(window // 4, 1)
@@ -188,6 +243,8 @@ def _func_opiga_pickup(w: ti.template(), t, i, step, xy):
     w.energy[t, i] += w.e0[t, i]
     w.succ[t, i, s] += 1
     w.found[t, i] += 1
+    if w.found_win[t, i] == 0:
+        w.win_strategy[t, i] = s  # window_credit "running": the window's first finder
     w.found_win[t, i] = 1
     if w.found[t, i] < w.threshold[t, i]:
         w.pmf[t, i, s] = w.pmf[t, i, s] * w.fp[FP_BOOST]

@@ -10,7 +10,7 @@ from opiga_ti.kernels import ctrl_opiga
 from opiga_ti.kernels.backend import ti
 
 from opiga_ti import ConfigError, SimConfig, simulate
-from opiga_ti.controllers.opiga import collective_fitness, fitness
+from opiga_ti.controllers.opiga import collective_fitness, collision_term, fitness
 from opiga_ti.simulator import prepare
 
 COLLECTIVE = {"fitness": "collective", "learning_time_s": 20.0}
@@ -60,11 +60,12 @@ def collective_run():
 def test_the_generation_log_scores_the_team_mean(collective_run):
     log = collective_run.generations
     a1, a2 = 2.0, 1.0
+    zero = _config(COLLECTIVE).opiga.zero_collision_fitness
     mean_c = log.groupby(["trial", "generation"])["c_g"].transform("mean").to_numpy()
     e_g = log["e_g"].to_numpy(np.float64)
-    want = a1 * mean_c + np.where(e_g > 0, a2 / np.maximum(e_g, 1), 0.0)
+    want = a1 * mean_c + collision_term(e_g, a2, zero)
     np.testing.assert_allclose(log["fitness"].to_numpy(), want, rtol=1e-12)
-    own = fitness(log["c_g"], log["e_g"], a1, a2)
+    own = fitness(log["c_g"], log["e_g"], a1, a2, zero)
     assert (np.abs(log["fitness"].to_numpy() - own) > 1e-9).any()  # not the individual score
     assert log.groupby(["trial", "generation"])["c_g"].nunique().gt(1).any()
     assert (log["mate"] >= 0).any()  # robots met fitter robots and took mates
@@ -86,7 +87,9 @@ def test_the_kernels_team_count_and_fitness_follow_the_robots_deliveries():
         batch.world.run_per_step(s0, s1, T, N, controller.kernel)
         c_g, e_g = batch.get("c_g"), batch.get("e_g")
         np.testing.assert_array_equal(batch.get_trial("team_c_g"), c_g.sum(axis=1))
-        want = collective_fitness(c_g, e_g, g.alpha_collect, g.alpha_collision)
+        want = collective_fitness(
+            c_g, e_g, g.alpha_collect, g.alpha_collision, g.zero_collision_fitness
+        )
         got = np.array(
             [[_kernel_team_fitness(batch.world, t, j) for j in range(N)] for t in range(T)]
         )

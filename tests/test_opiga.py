@@ -118,7 +118,17 @@ def test_find_at_the_threshold_switches_to_naive_bayes(world):
     assert world.get("strategy")[0, 0] in (0, 1)
 
 
-def test_energy_exhaustion_boosts_forward_and_restores_energy(world):
+def test_energy_exhaustion_boosts_forward_and_restores_energy():
+    """The reset_resample reading (tests/test_opiga_readings.py has the others)."""
+    config = SimConfig(
+        env="rn",
+        algorithm="opiga",
+        n_robots=4,
+        n_trials=1,
+        duration_s=1.0,
+        opiga={"energy_out": "reset_resample"},
+    )
+    world, _ = prepare(config)
     _set(world, pmf=np.full((1, 4, 3), 1 / 3), energy=0.1, e0=4.0, penalty=10.0, strategy=2)
     kh.opiga_search(world.world, 4, 3)
     pmf = world.get("pmf")[0, 0]
@@ -138,7 +148,13 @@ def test_energy_exhaustion_boosts_forward_and_restores_energy(world):
     ],
 )
 def test_end_of_strategy_update_clips_and_renormalises(world, start, found, want):
-    _set(world, pmf=np.broadcast_to(start, (1, 4, 3)), strategy=0, found_win=found)
+    _set(
+        world,
+        pmf=np.broadcast_to(start, (1, 4, 3)),
+        strategy=0,
+        win_strategy=0,
+        found_win=found,
+    )
     window = world.world.ip.to_numpy()[codes.IP_WINDOW]
     kh.opiga_clock(world.world, 1, 4, int(window))
     np.testing.assert_allclose(world.get("pmf")[0, 0], want, rtol=1e-6)
@@ -155,7 +171,7 @@ def test_resampling_follows_the_pmf():
 
 
 def test_mate_is_the_fittest_of_several_fitter_robots(world):
-    # fitness 2 c + 1/e: robot 0 -> 1.0, robots 1..3 -> 2.5, 6.5, 4.0
+    # fitness 2 c + 1/max(e, 1): robot 0 -> 1.0, robots 1..3 -> 2.5, 6.5, 5.0
     _set(
         world,
         c_g=np.array([[0, 1, 3, 2]]),
@@ -197,7 +213,8 @@ def test_generations_happen_at_the_learning_time(urban_no_mutation):
     assert log[log["time_s"] == 600.0]["complete"].eq(False).all()
 
 
-def test_a_robot_that_met_a_fitter_robot_carries_its_bits_after_the_cut(urban_no_mutation):
+def test_a_robot_that_met_a_fitter_robot_carries_its_bits_before_the_cut(urban_no_mutation):
+    """The default reading (opiga.crossover_first = "mate"): the mate's head, own tail."""
     log = urban_no_mutation.generations.sort_values(["trial", "generation", "robot"])
     genes = {"speed": (8, 10.0), "reward": (8, 30.0), "penalty": (8, 5.0), "threshold": (3, 5.0)}
     checked = 0
@@ -212,7 +229,7 @@ def test_a_robot_that_met_a_fitter_robot_carries_its_bits_after_the_cut(urban_no
                 theirs = _bits(now[now["robot"] == mate], gene, b, hi)[0]
                 child = _bits(nxt[nxt["robot"] == robot], gene, b, hi)[0]
                 assert any(
-                    (child[:c] == own[:c]).all() and (child[c:] == theirs[c:]).all()
+                    (child[:c] == theirs[:c]).all() and (child[c:] == own[c:]).all()
                     for c in range(1, b)
                 ), (trial, gen, robot, gene)
             checked += 1

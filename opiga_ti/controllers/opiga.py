@@ -8,13 +8,21 @@ every robot of every trial at once, at each learning-time boundary:
 
 - chromosome: four genes, each its own bit string (speed, reward, penalty,
   encounter threshold; paper Table 1 ranges), uniform random initial bits;
-- fitness F = a1 c_g + a2 / e_g (a1 c_g when e_g = 0), as printed; with
-  `opiga.fitness = "collective"`, c_g is replaced by the trial's mean C_team / N
-  (deliveries of all its N robots this generation), e_g stays the robot's own;
+- fitness F = a1 c_g + a2 / e_g, with `opiga.zero_collision_fitness` choosing the
+  e_g = 0 case (`collision_term`: 0 as printed, a2 as for one collision, or
+  a2 / (1 + e_g) throughout); with `opiga.fitness = "collective"`, c_g is replaced
+  by the trial's mean C_team / N (deliveries of all its N robots this generation),
+  e_g stays the robot's own;
 - the mate is the fittest robot met this generation that was fitter than the
   robot at the encounter (kept by the kernels); none -> its own chromosome;
-- per-gene single-point crossover, the first child (own bits before the cut,
-  the mate's after it); then each bit flips with `mutation_rate`.
+- per-gene single-point crossover, the first child: the mate's bits before the cut
+  and its own after (`opiga.crossover_first = "mate"`), or the other way round
+  ("own"), or either by a seeded coin per robot and generation ("random"); then
+  mutation with `mutation_rate` per bit: a flip ("flip") or a 0 set to 1
+  ("zero_to_one");
+- the speed gene s (Table 1: "revolutions/sec") drives the robot at
+  `opiga.speed_map`: top * s / s_max ("fraction_of_top"), r s ("rad_per_s"), or
+  min(2 pi r s, top) ("rev_per_s_capped"), r the wheel radius.
 
 Bits are (trials, robots, bits) uint8 arrays, most significant bit first.
 """
@@ -31,7 +39,21 @@ from ..rng import uniform
 from .base import Controller
 
 GENES = ("speed", "reward", "penalty", "threshold")
-_S_INIT, _S_CUT, _S_MUTATE = 1000, 2000, 3000  # stream bases, far from the kernels' streams
+# Stream bases, far from the kernels' streams and from each other (a gene's bits add
+# at most 30, genes 100 each).
+_S_INIT, _S_CUT, _S_MUTATE, _S_FIRST = 1000, 2000, 3000, 5000
+# The kernels' codes of the readings they act on (kernels/codes.py), by config value.
+ENERGY_OUT = {
+    "reset_resample": codes.ENERGY_OUT_RESET_RESAMPLE,
+    "boost_once": codes.ENERGY_OUT_BOOST_ONCE,
+    "boost_no_resample": codes.ENERGY_OUT_BOOST_NO_RESAMPLE,
+}
+ZERO_FIT = {
+    "as_printed": codes.ZERO_FIT_AS_PRINTED,
+    "as_one": codes.ZERO_FIT_AS_ONE,
+    "one_plus": codes.ZERO_FIT_ONE_PLUS,
+}
+WINDOW_CREDIT = {"at_tick": codes.CREDIT_AT_TICK, "running": codes.CREDIT_RUNNING}
 
 
 def gene_bits(config) -> dict[str, int]:
@@ -70,44 +92,108 @@ def encode(value: np.ndarray, lo: float, hi: float, b: int) -> np.ndarray:
     return ((as_int[..., None] >> shifts) & 1).astype(np.uint8)
 
 
-def fitness(c_g: np.ndarray, e_g: np.ndarray, a1: float = 2.0, a2: float = 1.0) -> np.ndarray:
-    """F = a1 c_g + a2 / e_g if e_g != 0 else a1 c_g (paper section 3.1)."""
-    c_g = np.asarray(c_g, dtype=np.float64)
+def collision_term(e_g: np.ndarray, a2: float = 1.0, zero: str = "as_printed") -> np.ndarray:
+    """The fitness's collision term (`opiga.zero_collision_fitness` = `zero`): a2 / e_g,
+    0 at e_g = 0 ("as_printed"); a2 / max(e_g, 1) ("as_one"); a2 / (1 + e_g)
+    ("one_plus"). The kernels' twin is `kernels.ctrl_opiga._func_collision_term`."""
     e_g = np.asarray(e_g, dtype=np.float64)
-    return a1 * c_g + np.where(e_g != 0, a2 / np.where(e_g != 0, e_g, 1.0), 0.0)
+    if zero == "one_plus":
+        return a2 / (1.0 + e_g)
+    if zero == "as_one":
+        return a2 / np.maximum(e_g, 1.0)
+    if zero != "as_printed":
+        raise ValueError(f"unknown zero_collision_fitness {zero!r}")
+    return np.where(e_g != 0, a2 / np.where(e_g != 0, e_g, 1.0), 0.0)
+
+
+def fitness(
+    c_g: np.ndarray,
+    e_g: np.ndarray,
+    a1: float = 2.0,
+    a2: float = 1.0,
+    zero: str = "as_printed",
+) -> np.ndarray:
+    """F = a1 c_g + `collision_term(e_g, a2, zero)` (paper section 3.1; as printed,
+    a1 c_g + a2 / e_g if e_g != 0 else a1 c_g)."""
+    c_g = np.asarray(c_g, dtype=np.float64)
+    return a1 * c_g + collision_term(e_g, a2, zero)
 
 
 def collective_fitness(
-    c_g: np.ndarray, e_g: np.ndarray, a1: float = 2.0, a2: float = 1.0
+    c_g: np.ndarray,
+    e_g: np.ndarray,
+    a1: float = 2.0,
+    a2: float = 1.0,
+    zero: str = "as_printed",
 ) -> np.ndarray:
-    """F = a1 C_team / N + a2 / e_g if e_g != 0 else a1 C_team / N (`opiga.fitness =
+    """F = a1 C_team / N + `collision_term(e_g, a2, zero)` (`opiga.fitness =
     "collective"`): `fitness` with each robot's c_g replaced by its trial's mean.
 
     Args:
         c_g, e_g: (T, N) deliveries and collisions of each robot this generation.
     Returns:
-        (T, N) float64; with N = 1, exactly `fitness(c_g, e_g, a1, a2)`.
+        (T, N) float64; with N = 1, exactly `fitness(c_g, e_g, a1, a2, zero)`.
     """
     c_g = np.asarray(c_g, dtype=np.float64)
     team = np.broadcast_to(c_g.sum(axis=-1, keepdims=True) / c_g.shape[-1], c_g.shape)
-    return fitness(team, e_g, a1, a2)
+    return fitness(team, e_g, a1, a2, zero)
 
 
-def crossover_first_child(own: np.ndarray, mate: np.ndarray, cut: np.ndarray) -> np.ndarray:
-    """Own bits before the cut, the mate's from the cut on.
+def crossover_first_child(
+    own: np.ndarray, mate: np.ndarray, cut: np.ndarray, mate_first=False
+) -> np.ndarray:
+    """The first child of a single-point crossover: the first parent's bits before the
+    cut, the second's from the cut on; the first parent is `own`, or `mate` where
+    `mate_first`.
 
     Args:
         own, mate: (..., b) bit arrays.
         cut: (...) ints in 1..b-1.
+        mate_first: bool, or (...) bools (per robot).
     """
     b = own.shape[-1]
     before = np.arange(b) < np.asarray(cut)[..., None]
-    return np.where(before, own, mate).astype(np.uint8)
+    swap = np.asarray(mate_first, dtype=bool)[..., None]
+    head = np.where(swap, mate, own)
+    tail = np.where(swap, own, mate)
+    return np.where(before, head, tail).astype(np.uint8)
 
 
-def mutate(bits: np.ndarray, u: np.ndarray, rate: float) -> np.ndarray:
-    """Flip each bit whose uniform draw u (same shape) is below `rate`."""
-    return np.where(u < rate, 1 - bits, bits).astype(np.uint8)
+def mutate(bits: np.ndarray, u: np.ndarray, rate: float, mode: str = "flip") -> np.ndarray:
+    """Mutate each bit whose uniform draw u (same shape) is below `rate`: flip it
+    ("flip"), or set it to 1 ("zero_to_one": a 1 stays 1, so no bit is ever cleared)."""
+    hit = u < rate
+    if mode == "zero_to_one":
+        return np.where(hit, 1, bits).astype(np.uint8)
+    if mode != "flip":
+        raise ValueError(f"unknown mutation {mode!r}")
+    return np.where(hit, 1 - bits, bits).astype(np.uint8)
+
+
+def gene_speed_mps(s: np.ndarray, config) -> np.ndarray:
+    """Forward speed (m/s) of speed-gene values s (paper Table 1: "speed
+    (revolutions/sec) [0, 10]"), by `opiga.speed_map`:
+
+    - "fraction_of_top": top * s / s_max (s_max the gene's range end, 10);
+    - "rad_per_s": r s, s a wheel rate in rad/s (what Webots' `setVelocity` takes);
+    - "rev_per_s_capped": min(2 pi r s, top), s in revolutions per second as printed,
+      capped at the robot's top speed (a motor cannot exceed it);
+
+    r = `opiga.wheel_radius_m`, top = `robot.top_speed_mps`. "rad_per_s" is capped at
+    top speed too (binding only with a wheel or gene range beyond the defaults');
+    "fraction_of_top" never exceeds it.
+    """
+    g = config.opiga
+    top = config.robot.top_speed_mps
+    s = np.asarray(s, dtype=np.float64)
+    if g.speed_map == "fraction_of_top":
+        speed_max = g.speed_max or 1.0
+        return top * s / speed_max
+    if g.speed_map == "rad_per_s":
+        return np.minimum(g.wheel_radius_m * s, top)
+    if g.speed_map == "rev_per_s_capped":
+        return np.minimum(2.0 * np.pi * g.wheel_radius_m * s, top)
+    raise ValueError(f"unknown speed_map {g.speed_map!r}")
 
 
 def pick_mates(bits: np.ndarray, mate: np.ndarray) -> np.ndarray:
@@ -152,6 +238,9 @@ class OpiGA(Controller):
         fp[codes.FP_ALPHA_COLLECT] = g.alpha_collect
         fp[codes.FP_ALPHA_COLLISION] = g.alpha_collision
         ip[codes.IP_WINDOW] = steps(g.strategy_duration_s, self.config.dt_s)
+        ip[codes.IP_ENERGY_OUT] = ENERGY_OUT[g.energy_out]
+        ip[codes.IP_ZERO_FIT] = ZERO_FIT[g.zero_collision_fitness]
+        ip[codes.IP_WINDOW_CREDIT] = WINDOW_CREDIT[g.window_credit]
 
     # -- GA operators on the whole batch
     def _draws(self, batch, counter, stream_base, size):
@@ -164,10 +253,8 @@ class OpiGA(Controller):
         """Decoded genes drive speed, energy and threshold from now on, and the
         generation's counts restart (where `trials`, bool (T,))."""
         v = {g: decode(self.bits[g], 0.0, self.max_per_gene[g]) for g in GENES}
-        top = self.config.robot.top_speed_mps
-        speed_max = self.max_per_gene["speed"] or 1.0
         fresh = {
-            "speed": top * v["speed"] / speed_max,
+            "speed": gene_speed_mps(v["speed"], self.config),
             "e0": v["reward"],
             "energy": v["reward"],
             "penalty": v["penalty"],
@@ -178,6 +265,7 @@ class OpiGA(Controller):
             "enc_fit_g": 0,
             "mate": -1,
             "mate_f": -1.0,
+            "spent": 0,
         }
         mask = trials[:, None]
         for name, value in fresh.items():
@@ -238,8 +326,9 @@ class OpiGA(Controller):
         for k in GENES:
             frame[f"gene_{k}"] = decoded[k].ravel()
         score = collective_fitness if self.collective else fitness
+        f = score(c_g, e_g, g.alpha_collect, g.alpha_collision, g.zero_collision_fitness)
         frame.update(
-            fitness=score(c_g, e_g, g.alpha_collect, g.alpha_collision).ravel(),
+            fitness=f.ravel(),
             c_g=c_g.ravel(),
             e_g=e_g.ravel(),
             encounters=get("enc_g").ravel(),
@@ -266,8 +355,13 @@ class OpiGA(Controller):
             return
         self._record(batch, step, trials, complete=np.ones(batch.n_trials, dtype=bool))
         mate = batch.get("mate")
-        rate = self.config.opiga.mutation_rate
+        opts = self.config.opiga
+        rate = opts.mutation_rate
         counter = (self.generation + 1)[:, None, None]
+        if opts.crossover_first == "random":  # one coin per robot and generation
+            mate_first = self._draws(batch, counter, _S_FIRST, 1)[..., 0] < 0.5
+        else:
+            mate_first = opts.crossover_first == "mate"
         for k, g in enumerate(GENES):
             b = self.bits_per_gene[g]
             own = self.bits[g]
@@ -275,9 +369,10 @@ class OpiGA(Controller):
                 (self._draws(batch, counter, _S_CUT + k, 1)[..., 0] * (b - 1)).astype(np.int64),
                 b - 2,
             )
-            child = crossover_first_child(own, pick_mates(own, mate), cut)
+            child = crossover_first_child(own, pick_mates(own, mate), cut, mate_first)
             u = self._draws(batch, counter, _S_MUTATE + 100 * k, b)
-            self.bits[g] = np.where(trials[:, None, None], mutate(child, u, rate), own)
+            child = mutate(child, u, rate, opts.mutation)
+            self.bits[g] = np.where(trials[:, None, None], child, own)
         self.generation += trials
         self._apply_genes(batch, trials)
 
