@@ -29,6 +29,7 @@ from .paper_figures import (
     products,
 )
 from .plots import Skip, new_figure, save_png
+from .regimes import KNOBS
 from .report import learning_markdown, render_report
 from .runs import RunData, load_run
 from .stats import learning_time_table
@@ -114,38 +115,48 @@ def fig_scaling(data: RunData):
     return fig, caption
 
 
+KNOB_LABELS = {
+    "recognition_per_s": "recognition rate (1/s)",
+    "recognition_per_sighting": "recognition probability per sighting",
+    "recognition_dwell_s": "dwell before recognition (s)",
+}
+
+
 def fig_sensitivity(data: RunData):
-    """Each comparison claim's effect (95 % interval) against the recognition rate."""
+    """Each comparison claim's effect (95 % interval) against the detection knob."""
     try:
-        effects = sensitivity_effects(data.trials["sensitivity"])
-    except MissingData as e:
+        trials = data.trials["sensitivity"]
+        effects = sensitivity_effects(trials)
+    except (MissingData, KeyError) as e:
         raise Skip(str(e)) from None
+    knob = KNOBS[trials["detection"].iloc[0]]
     claims = list(dict.fromkeys(effects["claim"]))
     fig = Figure(figsize=(3.0 * len(claims), 3.4), constrained_layout=True)
     FigureCanvasAgg(fig)
     axes = fig.subplots(1, len(claims), squeeze=False)[0]
     colour = {"holds": "#2ca02c", "fails": "#d62728", "inconclusive": "#7f7f7f"}
     for ax, claim in zip(axes, claims, strict=True):
-        d = effects[effects["claim"] == claim].sort_values("recognition_per_s")
+        d = effects[effects["claim"] == claim].sort_values("recognition")
         ax.axhline(0.0, color="black", lw=0.8)
         for r in d.itertuples(index=False):
             ax.errorbar(
-                r.recognition_per_s,
+                r.recognition,
                 r.effect,
                 yerr=[[r.effect - r.lo], [r.hi - r.effect]],
                 fmt="o",
                 color=colour[r.holds],
                 capsize=3,
             )
-        ax.plot(d["recognition_per_s"], d["effect"], color="0.6", lw=0.8, zorder=0)
-        ax.set_xscale("log")
+        ax.plot(d["recognition"], d["effect"], color="0.6", lw=0.8, zorder=0)
+        if knob != "recognition_dwell_s":
+            ax.set_xscale("log")
         ax.set_title(claim.replace(": ", ":\n", 1), fontsize=8)
-        ax.set_xlabel("recognition rate (1/s)")
+        ax.set_xlabel(KNOB_LABELS[knob])
     axes[0].set_ylabel("effect on objects collected")
     caption = (
         "Sensitivity (beyond the paper): each comparison claim's effect on objects collected "
-        "(difference of means, 95 % Welch interval) against the recognition rate, from "
-        "always (1/s) down to the calibrated rate; green: the interval supports the claim, "
+        f"(difference of means, 95 % Welch interval) against the {KNOB_LABELS[knob]}, from "
+        "always recognised to the calibrated value; green: the interval supports the claim, "
         "red: it contradicts it, grey: inconclusive."
     )
     return fig, caption
@@ -212,7 +223,7 @@ def build_all(run_dir) -> dict:
                 sections.append(_resolve(spec.report)(data.trials[exp]))
             except Skip as e:
                 skipped[f"{exp} report section"] = str(e)
-    agree = agreement(data.trials, experiments.all_claims())
+    agree = agreement(data.trials, experiments.all_claims(), data.generations)
     agree.to_csv(out / "tables" / "agreement.csv", index=False)
     written.append(out / "tables" / "agreement.csv")
     report = data.root / "report.md"

@@ -4,7 +4,7 @@ figures and the paper's claims it tests, registered on import."""
 from __future__ import annotations
 
 from . import paper
-from .experiments import Cell, ExperimentSpec, Grid, register_experiment, sensitivity_rates
+from .experiments import Cell, ExperimentSpec, Grid, register_experiment, sensitivity_values
 
 
 def _learning_time_cells(g: Grid) -> list[Cell]:
@@ -124,8 +124,8 @@ def _fitness_cells(g: Grid) -> list[Cell]:
 def _sensitivity_cells(g: Grid) -> list[Cell]:
     s = g.sweep
     return [
-        g.cell("sensitivity", a, e, n, s.sensitivity_trials, recognition_per_s=rate)
-        for rate in sensitivity_rates(g.base.robot.recognition_per_s, s.sensitivity_steps)
+        g.cell("sensitivity", a, e, n, s.sensitivity_trials, recognition=value)
+        for value in sensitivity_values(g.base, s.sensitivity_steps)
         for a, n, e in g.comparison_grid()
     ]
 
@@ -159,6 +159,7 @@ for _spec in (
         figures=(("fig02_genes.png", f"{_PF}:fig_genes"),
                  ("fig09_behaviour.png", f"{_PF}:fig_behaviour"),
                  ("fig10_encounters_paths.png", f"{_PF}:fig_paths")),
+        claims=paper.BEHAVIOUR_CLAIMS,
     ),
     ExperimentSpec(
         "encounters", "Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena",
@@ -166,6 +167,7 @@ for _spec in (
         figures=(("fig11_encounters_good.png", f"{_PF}:fig_encounter_stats"),
                  ("fig12_collections_good.png", f"{_PF}:fig_collections"),
                  ("fig13_good_bad.png", f"{_PF}:fig_good_bad")),
+        claims=paper.ENCOUNTER_CLAIMS,
     ),
     ExperimentSpec(
         "scaling", "beyond paper", "15 to 150 000 robots at the paper's densities",

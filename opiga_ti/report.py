@@ -16,7 +16,7 @@ from . import environments
 from .controllers import names, title
 from .environments import title as env_title
 from .experiments import all_claims
-from .paper import PAPER_TABLES, fmt_p
+from .paper import EQUIVALENCE_MARGIN, NOT_TESTED, PAPER_TABLES, fmt_p
 from .stats import ALPHA, METRICS, metric_values
 
 EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
@@ -55,10 +55,10 @@ def sensitivity_markdown(effects: pd.DataFrame) -> str:
             for r in effects.itertuples(index=False)
         ]
     )
-    wide = cell.pivot(index="claim", columns="recognition_per_s", values="text")
+    wide = cell.pivot(index="claim", columns="recognition", values="text")
     wide = wide[sorted(wide.columns, reverse=True)]
     wide = wide.reindex([c for c, _ in all_claims() if c in wide.index])
-    wide.columns = [f"{c:.3g} /s" for c in wide.columns]
+    wide.columns = [f"{c:.3g}" for c in wide.columns]
     return md_table(wide.reset_index())
 
 
@@ -156,7 +156,7 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
                 "status": m.get("status", "?"),
                 "preset": m.get("preset", rc.get("preset", "")),
                 "regime": m.get("regime", ""),
-                "recognition (1/s)": f"{sim.get('robot', {}).get('recognition_per_s', 1.0):.3g}",
+                "detection": _detection_text(sim.get("robot", {})),
                 "headings": sim.get("robot", {}).get("headings", "continuous"),
                 "trials": m.get("trials", ""),
                 "trials per cell": per_cell,
@@ -166,6 +166,46 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
             }
         )
     return pd.DataFrame(rows)
+
+
+def _detection_text(robot: dict) -> str:
+    """A run's detection model and its knob, e.g. "per_sighting 0.12" (`regimes.KNOBS`)."""
+    from .regimes import KNOBS
+
+    detection = robot.get("detection", "per_second")  # runs written before the option
+    knob = KNOBS.get(detection, "recognition_per_s")
+    return f"{detection} {robot.get(knob, 1.0):.3g}"
+
+
+def agreement_intro() -> str:
+    """The paragraph above the agreement table: how verdicts and ``holds`` are read."""
+    return (
+        "Verdicts follow the point estimates ('best'/'worst' must be strictly ahead of every "
+        "other algorithm; ties disagree); p-values are two-sample t-tests. In brackets, what "
+        "the claim's 95 % interval says: holds (it lies on the claim's side), fails (on the "
+        "other side) or inconclusive. Population claims are relative: OPI-GA minus the best "
+        "other algorithm, at 15 minus at 5 robots (Welch interval of a difference of "
+        "differences). 'PL: OPI-GA is equivalent to LAS' is a TOST equivalence test and "
+        "'does not drop' a non-inferiority test, both at alpha 0.05 with a margin of "
+        f"{EQUIVALENCE_MARGIN:.0%} of the reference mean; they agree when the estimate lies "
+        "inside the margin. The behaviour claims use generation logs and do not depend on the "
+        "metric. `time_to_half_s` comparisons are inverted (lower is better); the evidence "
+        "table gives each effect in the metric's units (a correlation or a share where it "
+        f"says so). Alpha {ALPHA}.\n"
+    )
+
+
+def agreement_wide(agree: pd.DataFrame) -> pd.DataFrame:
+    """Claims (registry order) by metric: "verdict (holds)" per cell, the verdict alone
+    when not tested."""
+    text = [
+        v if v == NOT_TESTED else f"{v} ({h})"
+        for v, h in zip(agree["verdict"], agree["holds"], strict=True)
+    ]
+    wide = agree.assign(text=text).pivot(index="claim", columns="metric", values="text")
+    wide = wide.reindex([c for c, _ in all_claims()])[list(METRICS)].reset_index()
+    wide.columns = ["claim", *(f"verdict on {m}" for m in METRICS)]
+    return wide
 
 
 def render_report(
@@ -248,16 +288,8 @@ def render_report(
         )
         out.append(comparison_markdown(tables["comparison"]) + "\n")
     out.append("## Agreement with the paper's findings\n")
-    out.append(
-        "Verdicts follow the direction of the means ('best'/'worst' must be strictly ahead of "
-        f"every other algorithm; ties disagree); p-values are two-sample t-tests. The PL claim "
-        f"agrees when no population has p <= {ALPHA}. `time_to_half_s` comparisons are inverted "
-        "(lower is better).\n"
-    )
-    wide = agree.pivot(index="claim", columns="metric", values="verdict")
-    wide = wide.reindex([c for c, _ in all_claims()])[list(METRICS)].reset_index()
-    wide.columns = ["claim", "verdict on collected", "verdict on time_to_half_s"]
-    out.append(md_table(wide) + "\n")
+    out.append(agreement_intro())
+    out.append(md_table(agreement_wide(agree)) + "\n")
     out.append("### Evidence\n")
     out.append(md_table(agree) + "\n")
     if sensitivity is not None and not sensitivity.empty:
@@ -267,8 +299,10 @@ def render_report(
             "experiment, with the same trial seeds at every rate. Each cell: the claim's "
             "effect on objects collected (a difference of means; see `claim_effects`), its "
             "95 % Welch interval, and whether the interval lies on the claim's side of 0 "
-            "(holds), on the other side (fails) or across it (inconclusive); the PL claim "
-            "holds while its interval contains 0.\n"
+            "(holds), on the other side (fails) or across it (inconclusive); the population "
+            "claims are differences of differences (OPI-GA minus the best other, at 15 minus "
+            "at 5 robots), and the PL claim is a TOST equivalence test (holds when the 90 % "
+            f"interval lies within +-{EQUIVALENCE_MARGIN:.0%} of LAS's mean).\n"
         )
         out.append(sensitivity_markdown(sensitivity) + "\n")
     out += list(sections)

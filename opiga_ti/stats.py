@@ -1,7 +1,10 @@
 """Statistics on a run's trials tables: the metrics, their values per trial (a trial that
 never delivered half of its objects counts at its duration), Welch and Student t-tests,
 and the paper's Tables 2-4 rebuilt (per learning time: mean, standard deviation and a
-two-sample t-test against the best one)."""
+two-sample t-test against the best one), and the intervals the paper's claims are judged
+by (opiga_ti.paper): Welch intervals of differences and of differences of differences,
+two one-sided tests (equivalence), Wilson intervals of shares and Fisher-z intervals of
+Spearman correlations."""
 
 from __future__ import annotations
 
@@ -123,3 +126,89 @@ def diff_ci(a, b, level: float = 0.95) -> tuple[float, float, float]:
         warnings.simplefilter("ignore", RuntimeWarning)
         ci = stats.ttest_ind(a, b, equal_var=False).confidence_interval(level)
     return diff, float(ci.low), float(ci.high)
+
+
+def welch_combination(samples, weights, level: float = 0.95):
+    """A linear combination of sample means and its Welch-Satterthwaite t-interval.
+
+    effect = sum_i w_i mean(x_i); its variance sum_i w_i^2 s_i^2 / n_i (s_i: ddof=1; the
+    samples independent); degrees of freedom (sum_i v_i)^2 / sum_i v_i^2 / (n_i - 1) with
+    v_i = w_i^2 s_i^2 / n_i. Two samples with weights (1, -1) give `diff_ci`'s Welch
+    interval; (1, -1, -1, 1) a difference of differences.
+
+    Args:
+        samples: sequence of 1-D arrays (one value per trial).
+        weights: one float per sample.
+        level: the interval's coverage.
+
+    Returns:
+        ``(effect, lo, hi, se, df)``: NaN bounds, se and df when a sample has under 2
+        values; ``lo = hi = effect``, se 0 and df inf when no sample varies.
+    """
+    xs = [np.asarray(x, float) for x in samples]
+    w = np.asarray(weights, float)
+    effect = float(sum(wi * x.mean() for wi, x in zip(w, xs, strict=True)))
+    if any(x.size < 2 for x in xs):
+        return effect, math.nan, math.nan, math.nan, math.nan
+    v = np.array([wi * wi * x.var(ddof=1) / x.size for wi, x in zip(w, xs, strict=True)])
+    var = float(v.sum())
+    if var == 0.0:
+        return effect, effect, effect, 0.0, math.inf
+    df = var**2 / float(sum(vi * vi / (x.size - 1) for vi, x in zip(v, xs, strict=True)))
+    half = float(stats.t.ppf(0.5 + level / 2, df)) * math.sqrt(var)
+    return effect, effect - half, effect + half, math.sqrt(var), df
+
+
+def tost(effect: float, se: float, df: float, margin: float) -> tuple[float, float, float]:
+    """Two one-sided t-tests of ``-margin < true effect < margin`` (equivalence).
+
+    Returns:
+        ``(p, lo90, hi90)``: the larger of the two one-sided p-values (equivalence is shown
+        at level alpha when p < alpha) and the 90 % interval (the one TOST at 0.05 reads:
+        p < 0.05 exactly when it lies inside (-margin, margin)). With se 0 the p-value is 0
+        inside the margin and 1 outside; NaN with NaN se.
+    """
+    if not math.isfinite(se):
+        return math.nan, math.nan, math.nan
+    if se == 0.0:
+        return (0.0 if abs(effect) < margin else 1.0), effect, effect
+    p_low = float(stats.t.sf((effect + margin) / se, df))  # H0: effect <= -margin
+    p_high = float(stats.t.cdf((effect - margin) / se, df))  # H0: effect >= margin
+    half = float(stats.t.ppf(0.95, df)) * se
+    return max(p_low, p_high), effect - half, effect + half
+
+
+def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
+    """Wilson score interval of a binomial proportion k / n (NaN for n = 0)."""
+    if n <= 0:
+        return math.nan, math.nan
+    z = float(stats.norm.ppf(0.5 + level / 2))
+    p = k / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z / (1 + z * z / n) * math.sqrt(p * (1 - p) / n + z * z / (4 * n * n))
+    return max(0.0, centre - half), min(1.0, centre + half)
+
+
+def spearman_ci(x, y, level: float = 0.95) -> tuple[float, float, float, int]:
+    """Spearman's rho of x and y with a Fisher-z interval.
+
+    rho is the Pearson correlation of the ranks (average ranks for ties); the interval is
+    tanh(atanh(rho) +- z / sqrt(n - 3)), the Fisher interval of a Pearson correlation applied
+    to the ranks (scipy's ``pearsonr(ranks).confidence_interval()``). It is slightly narrow
+    for Spearman's rho (Bonett and Wright's variance is (1 + rho^2 / 2) / (n - 3)).
+
+    Returns:
+        ``(rho, lo, hi, n)``: NaN rho when x or y is constant; NaN bounds for n < 4;
+        lo = hi = rho when |rho| = 1.
+    """
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    n = int(x.size)
+    if n < 2 or np.ptp(x) == 0 or np.ptp(y) == 0:
+        return math.nan, math.nan, math.nan, n
+    rho = float(np.corrcoef(stats.rankdata(x), stats.rankdata(y))[0, 1])
+    if n < 4:
+        return rho, math.nan, math.nan, n
+    if abs(rho) >= 1.0:
+        return rho, rho, rho, n
+    z = float(stats.norm.ppf(0.5 + level / 2)) / math.sqrt(n - 3)
+    return rho, math.tanh(math.atanh(rho) - z), math.tanh(math.atanh(rho) + z), n

@@ -196,6 +196,12 @@ def test_build_all_writes_every_figure_and_report(built):
         assert table["learning_time_s"].tolist() == [20.0, 30.0, 50.0]
         assert table["best"].sum() == 1
     assert "Agreement with the paper" in report and "Saturation" in report
+    agree = pd.read_csv(root / "figures" / "tables" / "agreement.csv")
+    assert agree.columns.tolist()[:4] == ["claim", "metric", "verdict", "evidence"]
+    assert {"effect", "lo", "hi", "holds"} <= set(agree.columns)
+    # the behaviour and encounters claims read the generations tables
+    tested = agree[agree["claim"].str.match("Behaviour|Encounters")]
+    assert len(tested) == 6 and NOT_TESTED not in set(tested["verdict"])
     assert "abc1234" in report  # git revision from the manifests
 
 
@@ -312,7 +318,8 @@ def test_agreement_opiga_worst_at_population_5():
 
 def test_agreement_without_data_is_not_tested():
     a = agreement({}, all_claims())
-    assert len(a) == 20 and set(a["verdict"]) == {NOT_TESTED}
+    assert len(a) == 36 and set(a["verdict"]) == {NOT_TESTED}  # 18 claims x 2 metrics
+    assert set(a["holds"]) == {NOT_TESTED} and a[["effect", "lo", "hi"]].isna().all().all()
     assert set(a["metric"]) == {"collected", "time_to_half_s"}
 
 

@@ -9,18 +9,29 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from opiga_ti import ConfigError, sweep
+from opiga_ti import ConfigError, SimConfig, sweep
 from opiga_ti.cli import run_cli
-from opiga_ti.experiments import sensitivity_rates
+from opiga_ti.experiments import sensitivity_values
 from opiga_ti.paper import COMPARISON_CLAIMS as CLAIMS
 from opiga_ti.paper import claim_effects
 
 
-def test_rates_run_evenly_in_log_from_always_down_to_the_lowest():
-    np.testing.assert_allclose(sensitivity_rates(1e-4, 5), [1, 1e-1, 1e-2, 1e-3, 1e-4])
-    for bad in (1.0, 0.0):
+def _at(**robot):
+    return SimConfig(robot=robot)
+
+
+def test_knob_values_run_from_always_to_the_configs():
+    old = _at(detection="per_second", recognition_per_s=1e-4)
+    np.testing.assert_allclose(sensitivity_values(old, 5), [1, 1e-1, 1e-2, 1e-3, 1e-4])
+    sighting = _at(recognition_per_sighting=0.01)
+    np.testing.assert_allclose(sensitivity_values(sighting, 3), [1, 0.1, 0.01])
+    dwell = _at(detection="dwell", recognition_dwell_s=2.0)
+    np.testing.assert_allclose(sensitivity_values(dwell, 3), [0.0, 1.0, 2.0])
+    for bad in (_at(recognition_per_sighting=1.0), _at(recognition_per_sighting=0.0)):
         with pytest.raises(ConfigError, match="use --regime paper"):
-            sensitivity_rates(bad, 5)
+            sensitivity_values(bad, 5)
+    with pytest.raises(ConfigError, match="recognition_dwell_s from 0 up"):
+        sensitivity_values(_at(detection="dwell"), 5)
 
 
 def _grid(values: dict) -> pd.DataFrame:
@@ -39,6 +50,13 @@ def test_claim_effects_are_differences_of_means_with_welch_intervals():
         for env in ("rn", "pl", "urban"):
             for n in (5, 15):
                 values[(alg, env, n)] = [base, base + 1, base + 2, base + n / 5]
+    # PL: OPI-GA and LAS alike and precise enough for the equivalence test (TOST) to show it
+    # (the noisy samples above, equal as they are, leave it inconclusive).
+    noisy = claim_effects(_grid(values)).set_index("claim")
+    assert noisy.loc[CLAIMS[3][0]].holds == "inconclusive"
+    for alg in ("opiga", "las"):
+        for n in (5, 15):
+            values[(alg, "pl", n)] = [2.0, 2.1, 1.9, 2.0, 2.05, 1.95]
     effects = claim_effects(_grid(values)).set_index("claim")
     worst = effects.loc[CLAIMS[0][0]]  # OPI-GA vs the worst other (LAS, tied low) in RN at 5
     assert worst.rival == "las" and worst.effect == 0.0 and worst.holds == "inconclusive"
@@ -49,7 +67,7 @@ def test_claim_effects_are_differences_of_means_with_welch_intervals():
     assert levy.rival == "crw" and levy.holds == "holds"
     assert math.isclose(levy.effect, a.mean() - b.mean())
     assert math.isclose(levy.lo, welch.low) and math.isclose(levy.hi, welch.high)
-    assert effects.loc[CLAIMS[3][0]].holds == "holds"  # OPI-GA = LAS in PL: 0 inside
+    assert effects.loc[CLAIMS[3][0]].holds == "holds"  # OPI-GA = LAS in PL: equivalent
     assert effects.loc[CLAIMS[4][0]].holds == "fails"  # OPI-GA far below Levy in Urban
 
 
@@ -72,11 +90,11 @@ def test_the_experiment_runs_with_shared_seeds_and_gives_its_figure(tmp_path):
     assert run_cli(sweep.main, argv) == 0
     assert (run / "sensitivity" / "trials.parquet").is_file()
     trials = pd.read_parquet(run / "sensitivity" / "trials.parquet")
-    rates = sorted(trials["recognition_per_s"].unique())
+    rates = sorted(trials["recognition"].unique())
     assert len(rates) == 2 and rates[1] == 1.0 and rates[0] < 1e-2
     assert len(trials) == 2 * 4 * 3 * 2 * 3
     keys = ["algorithm", "env", "population", "trial"]
-    low, high = (trials[trials.recognition_per_s == r].sort_values(keys) for r in rates)
+    low, high = (trials[trials.recognition == r].sort_values(keys) for r in rates)
     np.testing.assert_array_equal(low["seed"].to_numpy(), high["seed"].to_numpy())
     assert high["collected"].sum() > low["collected"].sum()
     assert (run / "figures" / "fig_sensitivity.png").is_file()
