@@ -41,6 +41,7 @@ S_LEVY_DIR = 8
 S_LAS_TARGET = 9
 S_SCAAM_TIE = 10
 S_BLOCKED = 11
+S_SIGHTING = 12  # chained with the object's position: one draw per (robot, object, sighting)
 S_RECOGNISE = 1 << 20  # + object index: one draw per (robot, step, object)
 
 # Float parameters (field `fp`), index -> meaning. Filled by opiga_ti.simulator.
@@ -117,12 +118,16 @@ IP_COLLISION_STOP = 21  # steps a robot stands still at each collision onset
 IP_ENERGY_OUT = 22  # ENERGY_OUT_* below: OPI-GA's reaction when energy runs out
 IP_ZERO_FIT = 23  # ZERO_FIT_* below: OPI-GA's collision term of the fitness
 IP_WINDOW_CREDIT = 24  # CREDIT_* below: which strategy the +-step window update credits
-N_IP = 25
+IP_COLLISION_SENSE = 25  # COLLIDE_* below: what a collision is measured by
+N_IP = 26
 
 # robot.detection
 DETECT_PER_SECOND = 0
 DETECT_PER_SIGHTING = 1
 DETECT_DWELL = 2
+# robot.collision_sensing: the body's gap to anything, or the proximity sensors' readings
+COLLIDE_BODY = 0
+COLLIDE_SENSORS = 1
 # opiga.energy_out
 ENERGY_OUT_RESET_RESAMPLE = 0
 ENERGY_OUT_BOOST_ONCE = 1

@@ -21,6 +21,9 @@ from .backend import ti
 from .codes import (
     ABLATE_OBJECTS,
     APPROACHING,
+    DETECT_DWELL,
+    DETECT_PER_SECOND,
+    DETECT_PER_SIGHTING,
     EV_COLLISION,
     EV_DROP,
     EV_PICKUP,
@@ -38,14 +41,19 @@ from .codes import (
     FP_PICKUP_DIST,
     FP_RADIUS,
     FP_RECOGNISE,
+    FP_RECOGNISE_SIGHTING,
     HOMING,
     IP_AVOID_HOLD,
+    IP_COLLISION_STOP,
     IP_COMPASS,
+    IP_DETECTION,
+    IP_DWELL_STEPS,
     IP_NAV_N,
     IP_OBJ_BINS,
     S_AVOID,
     S_BLOCKED,
     S_RECOGNISE,
+    S_SIGHTING,
     SEARCHING,
 )
 from .geometry import (
@@ -58,7 +66,7 @@ from .geometry import (
     _func_rotate,
     _func_trace_static,
 )
-from .rng import _func_uniform
+from .rng import _func_pcg, _func_uniform
 from .steering import _func_steer
 from .traffic import _func_car_free, _func_cars_clear
 
@@ -166,16 +174,114 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 
 @ti.func
-def _func_recognised(w: ti.template(), t, i, step, o, target):
-    """1 if robot i recognises object o this step: always with FP_RECOGNISE = 1, and
-    always its approach target (recognised when first seen); else with probability
-    FP_RECOGNISE, one draw per robot, step and object."""
+def _func_look(state, d):
+    """Where a robot in `state` heading d looks for objects: d while searching (camera
+    and pickup disc), d / 2 while approaching (the pickup disc only), 0 while homing
+    (nothing)."""
+    look = ti.Vector([0.0, 0.0])
+    if state == SEARCHING:
+        look = d
+    elif state == APPROACHING:
+        look = 0.5 * d
+    return look
+
+
+@ti.func
+def _func_in_region(w: ti.template(), p, look, q):
+    """Where an object at q lies for a robot at p looking along `look` (`_func_look`):
+    1 in the pickup disc, 2 in the camera's sector (range and field of view; the line
+    of sight is not tested), 0 neither."""
+    dv = q - p
+    d2 = dv.dot(dv)
+    n2 = look.dot(look)
+    pick = w.fp[FP_PICKUP_DIST]
+    cam = w.fp[FP_CAMERA_RANGE]
+    region = 0
+    if n2 > 0.0:
+        if d2 < pick * pick:
+            region = 1
+        elif n2 > 0.5 and d2 < cam * cam:
+            if dv.dot(look) >= w.fp[FP_CAMERA_COS] * ti.sqrt(d2):
+                region = 2
+    return region
+
+
+@ti.func
+def _func_in_view(w: ti.template(), t, lay, p, look, q):
+    """1 if an object at q is in view of a robot at p looking along `look`: in its pickup
+    disc, or in its camera's sector with a clear line of sight."""
+    region = _func_in_region(w, p, look, q)
+    seen = 1 if region == 1 else 0
+    if region == 2:
+        seen = _func_line_of_sight(w, t, lay, p, q)
+    return seen
+
+
+@ti.func
+def _func_sighting_draw(w: ti.template(), t, i, step, q):
+    """The uniform draw of robot i's sighting, at `step`, of the object at q. Keyed on
+    the object's position, not its index, so that grid and spatial worlds (which number
+    objects differently) draw alike."""
+    key = _func_pcg(ti.bit_cast(q[0], ti.u32) ^ _func_pcg(ti.bit_cast(q[1], ti.u32)))
+    return _func_uniform(w.tseed[t], w.rid[t, i], step, _func_pcg(key ^ ti.u32(S_SIGHTING)))
+
+
+@ti.func
+def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look):
+    """1 if robot i (at p, looking along `look`) recognises object o (at q) this step.
+    Its approach target always (recognised when first seen). Otherwise by
+    IP_DETECTION:
+
+    - per second: with probability FP_RECOGNISE, one draw per robot, step and object
+      (1: always);
+    - per sighting: with probability FP_RECOGNISE_SIGHTING, drawn on the step the
+      object comes into view (it was not in view of the robot's pose and look a step
+      earlier, `pos_prev` and `sight`), and only then (1: always);
+    - dwell: the object the robot tracks (`_func_track`) once it has been in view for
+      IP_DWELL_STEPS steps, and then with probability FP_RECOGNISE_SIGHTING drawn once
+      per tracking (probability 1 and no dwell: always)."""
     known = 1
-    chance = w.fp[FP_RECOGNISE]
-    if chance < 1.0 and o != target:
-        if _func_uniform(w.tseed[t], w.rid[t, i], step, S_RECOGNISE + o) >= chance:
+    mode = w.ip[IP_DETECTION]
+    if mode == DETECT_PER_SECOND:
+        chance = w.fp[FP_RECOGNISE]
+        if chance < 1.0 and o != target:
+            if _func_uniform(w.tseed[t], w.rid[t, i], step, S_RECOGNISE + o) >= chance:
+                known = 0
+    elif o != target:
+        chance = w.fp[FP_RECOGNISE_SIGHTING]
+        if mode == DETECT_PER_SIGHTING:
+            if chance < 1.0:
+                known = 0
+                if _func_in_view(w, t, lay, p, look, q) == 1:
+                    if _func_in_view(w, t, lay, w.pos_prev[t, i], w.sight[t, i], q) == 0:
+                        if _func_sighting_draw(w, t, i, step, q) < chance:
+                            known = 1
+        elif chance < 1.0 or w.ip[IP_DWELL_STEPS] > 0:
             known = 0
+            tracked = ti.cast(w.sight[t, i][0], ti.i32) - 1
+            since = ti.cast(w.sight[t, i][1], ti.i32)
+            if o == tracked and step - since >= w.ip[IP_DWELL_STEPS]:
+                if chance >= 1.0 or _func_sighting_draw(w, t, i, since, q) < chance:
+                    known = 1
     return known
+
+
+@ti.func
+def _func_track(w: ti.template(), t, i, step, lay, p, look, nearest):
+    """Dwell detection, after the object scan: robot i keeps tracking its object while
+    that stays in view and untaken; else it tracks `nearest` (the nearest untaken object
+    where it looks, -1: none) from this step, if that one is in view, or nothing."""
+    tracked = ti.cast(w.sight[t, i][0], ti.i32) - 1
+    keep = 0
+    if tracked >= 0:
+        if w.taken_by[t, tracked] < 0:
+            keep = _func_in_view(w, t, lay, p, look, w.obj[lay, tracked])
+    if keep == 0:
+        new = -1
+        if nearest >= 0:
+            if _func_in_view(w, t, lay, p, look, w.obj[lay, nearest]) == 1:
+                new = nearest
+        w.sight[t, i] = ti.Vector([ti.cast(new + 1, ti.f32), ti.cast(step, ti.f32)])
 
 
 @ti.func
@@ -184,11 +290,13 @@ def _func_consider_object(
     t,
     i,
     step,
+    lay,
     target,
     o,
     q,
     p,
     d_old,
+    look,
     state,
     cam_cos,
     reach2,
@@ -196,25 +304,35 @@ def _func_consider_object(
     candidate,
     best_seen,
     seen,
+    best_look,
+    looked,
 ):
     """Object o (at q) as a pickup candidate (nearest within reach) or a camera sighting
     (nearest in the field of view); ties go to the lower index, whatever the scan order.
     reach2: the larger of the squared pickup and camera ranges (m^2); target: the
-    robot's approach target or -1. Only a recognised object counts (`_func_recognised`)."""
+    robot's approach target or -1. Only a recognised object counts (`_func_recognised`).
+    Dwell detection also keeps the nearest untaken object where the robot looks
+    (`best_look`, m^2, and `looked`)."""
     dv = q - p
     d2 = dv.dot(dv)
     if d2 < reach2:
         pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
         view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
         if (pick | view) & (w.taken_by[t, o] < 0):
-            if _func_recognised(w, t, i, step, o, target) == 1:
+            if _func_recognised(w, t, i, step, lay, o, q, target, p, look) == 1:
                 if pick:
                     best_pick = d2
                     candidate = o
                 elif dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
                     best_seen = d2
                     seen = o
-    return best_pick, candidate, best_seen, seen
+        if w.ip[IP_DETECTION] == DETECT_DWELL:
+            nearer = (d2 < best_look) | ((d2 == best_look) & (o < looked))
+            if nearer & (w.taken_by[t, o] < 0):
+                if _func_in_region(w, p, look, q) > 0:
+                    best_look = d2
+                    looked = o
+    return best_pick, candidate, best_seen, seen, best_look, looked
 
 
 @ti.func
@@ -254,12 +372,22 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         w.collisions[t, i] += 1
         w.e_g[t, i] += 1
         w.events[t, i] |= EV_COLLISION
+        w.stop_timer[t, i] = w.ip[IP_COLLISION_STOP]
     w.contact_prev[t, i] = contact
+    # After a collision onset the robot stands still (robot.collision_stop_s): it neither
+    # turns nor moves, nor is its controller asked to search; its clock runs, and it
+    # still sees and picks up objects.
+    stopped = 0
+    if w.stop_timer[t, i] > 0:
+        w.stop_timer[t, i] -= 1
+        stopped = 1
 
     ctrl.clock(w, t, i, step)
 
     p = w.pos[t, i]
     d_old = w.dirv[t, i]
+    look = _func_look(state, d_old)
+    looked = -1
     candidate = -1
     if state != HOMING:
         pick2 = w.fp[FP_PICKUP_DIST] * w.fp[FP_PICKUP_DIST]
@@ -271,6 +399,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         target = w.target[t, i] if state == APPROACHING else -1
         best_seen = cam2
         reach2 = ti.max(pick2, cam2)
+        best_look = reach2
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
                 # Spatial worlds: objects are numbered in bin order, so one run of
@@ -289,16 +418,25 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                         first = w.obj_start[lay, x * n_bins + y0]
                         last = w.obj_start[lay, x * n_bins + y1 + 1]
                     for o in range(first, last):
-                        best_pick, candidate, best_seen, seen = _func_consider_object(
+                        (
+                            best_pick,
+                            candidate,
+                            best_seen,
+                            seen,
+                            best_look,
+                            looked,
+                        ) = _func_consider_object(
                             w,
                             t,
                             i,
                             step,
+                            lay,
                             target,
                             o,
                             w.obj[lay, o],
                             p,
                             d_old,
+                            look,
                             state,
                             cam_cos,
                             reach2,
@@ -306,6 +444,8 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                             candidate,
                             best_seen,
                             seen,
+                            best_look,
+                            looked,
                         )
         if candidate >= 0:
             ti.atomic_min(w.claim[t, candidate], w.rid[t, i])
@@ -317,20 +457,25 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
             state = SEARCHING
     w.candidate[t, i] = candidate
     w.state[t, i] = state
+    if w.ip[IP_DETECTION] == DETECT_PER_SIGHTING:
+        w.sight[t, i] = look
+    elif w.ip[IP_DETECTION] == DETECT_DWELL:
+        _func_track(w, t, i, step, lay, p, look, looked)
 
-    if state == SEARCHING:
-        ctrl.search(w, t, i, step)
-    elif w.avoid_timer[t, i] == 0:
-        if state == APPROACHING:
-            _func_steer(w, t, i, w.obj[lay, w.target[t, i]] - p)
-        else:
-            home = _func_home_direction(w, lay, p)
-            if w.ip[IP_COMPASS] == 1:
-                home = _func_axis_leg(w.dirv[t, i], home, HOME_LEG_TOL)
-            w.dirv[t, i] = home
+    if stopped == 0:
+        if state == SEARCHING:
+            ctrl.search(w, t, i, step)
+        elif w.avoid_timer[t, i] == 0:
+            if state == APPROACHING:
+                _func_steer(w, t, i, w.obj[lay, w.target[t, i]] - p)
+            else:
+                home = _func_home_direction(w, lay, p)
+                if w.ip[IP_COMPASS] == 1:
+                    home = _func_axis_leg(w.dirv[t, i], home, HOME_LEG_TOL)
+                w.dirv[t, i] = home
 
     moved = 0.0
-    if w.dirv[t, i].dot(d_old) > 0.9:
+    if stopped == 0 and w.dirv[t, i].dot(d_old) > 0.9:
         rd = ti.Vector([w.reading[t, i, 0], w.reading[t, i, 1], w.reading[t, i, 2]])
         turned = 0
         if ti.min(rd[0], rd[1], rd[2]) < w.fp[FP_AVOID_DIST]:

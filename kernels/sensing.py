@@ -2,7 +2,8 @@
 
 Proximity rays (walls, buildings, robots), the contact flag (body within the
 collision distance of an obstacle or robot, so any sensor reading under it is
-contact too, whatever the heading; released only past a larger distance), LED
+contact too, whatever the heading; or, with robot.collision_sensing "sensors", a
+proximity reading under it; released only past a larger distance), LED
 encounters (onset of a pair within range) with the fitness exchange, and the
 controller's `sensed` hook (SCAAM marks). Cars (kernels/traffic.py) are sensed with the
 static obstacles: rays and contact. All pairs of a trial in grid worlds
@@ -14,6 +15,7 @@ from .backend import ti
 from .codes import (
     ABLATE_PAIRS,
     ABLATE_RAYS,
+    COLLIDE_SENSORS,
     EV_ENCOUNTER,
     FP_COLLISION_DIST,
     FP_CONTACT_RELEASE,
@@ -21,6 +23,7 @@ from .codes import (
     FP_PAIR_REACH,
     FP_RADIUS,
     FP_SENSOR_RANGE,
+    IP_COLLISION_SENSE,
     IP_ENCOUNTERS_ON,
 )
 from .geometry import (
@@ -98,11 +101,17 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
 @ti.func
 def _func_sense_end(w: ti.template(), t, i, step, rd, gap, ctrl: ti.template()):
     """Store readings; contact starts under the collision distance and ends only past
-    the release distance, so a robot sliding along a wall makes one contact."""
+    the release distance, so a robot sliding along a wall makes one contact. The
+    distance is the body's gap to anything (IP_COLLISION_SENSE COLLIDE_BODY), or the
+    nearest proximity reading (COLLIDE_SENSORS: what the robot itself measures, and
+    what its avoidance reacts to)."""
+    near = gap
+    if w.ip[IP_COLLISION_SENSE] == COLLIDE_SENSORS:
+        near = ti.min(rd[0], rd[1], rd[2])
     contact = 0
-    if gap < w.fp[FP_COLLISION_DIST]:
+    if near < w.fp[FP_COLLISION_DIST]:
         contact = 1
-    elif w.contact_prev[t, i] == 1 and gap < w.fp[FP_CONTACT_RELEASE]:
+    elif w.contact_prev[t, i] == 1 and near < w.fp[FP_CONTACT_RELEASE]:
         contact = 1
     w.reading[t, i, 0] = rd[0]
     w.reading[t, i, 1] = rd[1]

@@ -74,6 +74,11 @@ ROBOT_FIELDS = (
     FieldSpec("events", "i32"),  # EV_* bits since the last sync
     FieldSpec("c_g", "i32"),  # deliveries this generation (reset by the GA)
     FieldSpec("e_g", "i32"),  # collisions this generation (reset by the GA)
+    # Detection memory (physics._func_act): robot.detection "per_sighting": where the robot
+    # looked last step (physics._func_look); "dwell": (tracked object + 1, the step it
+    # was first tracked), integers held exactly in f32 (checked: under 2**24).
+    FieldSpec("sight", "vec2"),
+    FieldSpec("stop_timer", "i32"),  # steps left standing still after a collision onset
 )
 # Per (trial, object), reset the same way.
 OBJECT_FIELDS = (

@@ -20,6 +20,8 @@ __all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 BUILT_IN_SECTIONS = ("crw", "levy", "opiga", "las", "scaam")
 SCHEDULES = ("auto", "fused", "per_step")
 HEADINGS = ("continuous", "compass4")
+DETECTIONS = ("per_second", "per_sighting", "dwell")  # kernels.codes DETECT_*, in order
+COLLISION_SENSING = ("body", "sensors")  # kernels.codes COLLIDE_*, in order
 
 
 @dataclass(frozen=True)
@@ -30,9 +32,11 @@ class RobotConfig(Strict):
 
     radius_m: float = 0.0704
     top_speed_mps: float = 0.813
-    baseline_speed_mps: float = 0.4065  # baselines' speed: OPI-GA's mean initial speed
+    # The baselines' speed: OPI-GA's mean initial speed, the mean of the speed map over the
+    # speed gene's values (0.562 m/s by the default map; 0.4065 by fraction_of_top).
+    baseline_speed_mps: float = 0.562
     sensor_range_m: float = 0.1  # from the body surface
-    avoid_distance_m: float = 0.05  # a reading under this turns the robot
+    avoid_distance_m: float = 0.1  # a reading under this turns the robot: all it detects
     collision_distance_m: float = 0.033
     contact_release_m: float = 0.05  # a contact ends once the body gap exceeds this
     camera_range_m: float = 0.3
@@ -42,9 +46,21 @@ class RobotConfig(Strict):
     # "continuous": approach and homing steer straight; "compass4": every heading is 0, 90,
     # 180 or 270 degrees, approach and homing are axis-aligned legs (paper Table 5).
     headings: str = "continuous"
-    # Probability per second that an object within pickup or camera reach is recognised
-    # (a new draw every step); 1: always. An unrecognised object is neither seen nor taken.
+    # How an object in view is recognised (docs/model.md, detection): "per_second": with
+    # probability recognition_per_s per second in reach (a new draw every step);
+    # "per_sighting": with probability recognition_per_sighting, drawn once each time it
+    # comes into view; "dwell": once it has stayed in view recognition_dwell_s, then with
+    # probability recognition_per_sighting. An unrecognised object is neither seen nor
+    # taken; 1 (and no dwell) is always, in every mode.
+    detection: str = "per_sighting"
     recognition_per_s: float = 1.0
+    recognition_per_sighting: float = 1.0
+    recognition_dwell_s: float = 0.0
+    # What a collision is measured by: "sensors": a proximity reading under
+    # collision_distance_m (what the robot measures and its avoidance reacts to);
+    # "body": the body's gap to any obstacle or robot, in any direction.
+    collision_sensing: str = "sensors"
+    collision_stop_s: float = 1.0  # the robot stands still this long at each collision
 
     @property
     def interaction_reach_m(self) -> float:
@@ -70,9 +86,19 @@ class LevyConfig(Strict):
 
 @dataclass(frozen=True)
 class OpigaConfig(Strict):
-    """Paper Algorithms 1-2, Table 1 ranges."""
+    """Paper Algorithms 1-2, Table 1 ranges. The string fields choose between readings
+    of ambiguous lines of the paper (docs/model.md, OPI-GA readings); `READINGS` lists
+    each one's values, the project's first reading first."""
 
     SECTION = "opiga"
+    READINGS = {
+        "crossover_first": ("own", "mate", "random"),
+        "mutation": ("flip", "zero_to_one"),
+        "energy_out": ("reset_resample", "boost_once", "boost_no_resample"),
+        "zero_collision_fitness": ("as_printed", "as_one", "one_plus"),
+        "speed_map": ("fraction_of_top", "rad_per_s", "rev_per_s_capped"),
+        "window_credit": ("at_tick", "running"),
+    }
 
     learning_time_s: float = 0.0  # 0: the environment's default (RN 20, PL 30, Urban 50)
     strategy_duration_s: float = 25.6
@@ -80,7 +106,7 @@ class OpigaConfig(Strict):
     reward_bits: int = 8
     penalty_bits: int = 8
     threshold_bits: int = 3
-    speed_max: float = 10.0  # gene range [0, max]; speed = top * gene / 10
+    speed_max: float = 10.0  # gene range [0, max]; m/s by speed_map
     reward_max: float = 30.0
     penalty_max: float = 5.0  # energy per s
     threshold_max: float = 5.0
@@ -93,6 +119,27 @@ class OpigaConfig(Strict):
     # "individual": F from the robot's own deliveries c_g (paper); "collective": from the
     # trial's mean deliveries C_team / N (collisions stay the robot's own).
     fitness: str = "individual"
+    # Which parent's bits come before the cut in the chosen ("first") child: the mate's
+    # (the paper lists the saved / elite chromosome first), the robot's own, or a coin.
+    crossover_first: str = "mate"
+    # "flip": a mutated bit swaps (0 <-> 1); "zero_to_one": "(i.e., 0 to 1)" taken as
+    # one-way.
+    mutation: str = "flip"
+    # Energy out (E <= 0): "boost_once": P(forward) x boost once, nothing else, E keeps
+    # falling until a find or the next generation (Algorithm 2 l.11-12 as printed);
+    # "reset_resample": boost, resample, E = E(0); "boost_no_resample": boost, E = E(0).
+    energy_out: str = "boost_once"
+    # The collision term at e_g = 0: "as_one": a2 / max(e_g, 1); "as_printed": 0;
+    # "one_plus": a2 / (1 + e_g) for every e_g.
+    zero_collision_fitness: str = "as_one"
+    # Speed gene s -> m/s: "rev_per_s_capped": min(2 pi r s, top), s in rev/s as printed;
+    # "rad_per_s": r s; "fraction_of_top": top * s / speed_max.
+    speed_map: str = "rev_per_s_capped"
+    wheel_radius_m: float = 0.021  # r, Khepera IV wheel
+    # The +-pmf_step update at the end of a strategy duration credits "running": the
+    # strategy drawn at the window's start, or the one running at its first find;
+    # "at_tick": whatever strategy is current at the tick.
+    window_credit: str = "running"
 
 
 @dataclass(frozen=True)
@@ -246,6 +293,14 @@ def validate(c: SimConfig) -> None:
             f"robot.headings must be one of {', '.join(HEADINGS)}, got {r.headings!r}"
         )
     _probability("robot.recognition_per_s", r.recognition_per_s)
+    for name, allowed in (("detection", DETECTIONS), ("collision_sensing", COLLISION_SENSING)):
+        if getattr(r, name) not in allowed:
+            raise ConfigError(
+                f"robot.{name} must be one of {', '.join(allowed)}, got {getattr(r, name)!r}"
+            )
+    _probability("robot.recognition_per_sighting", r.recognition_per_sighting)
+    for name in ("recognition_dwell_s", "collision_stop_s"):
+        _non_negative(f"robot.{name}", getattr(r, name))
     if r.baseline_speed_mps > r.top_speed_mps:
         raise ConfigError("robot.baseline_speed_mps exceeds robot.top_speed_mps")
     _positive("crw.interval_s", c.crw.interval_s)
@@ -268,6 +323,11 @@ def validate(c: SimConfig) -> None:
     _non_negative("opiga.pmf_step", g.pmf_step)
     if g.fitness not in ("individual", "collective"):
         raise ConfigError(f"opiga.fitness must be 'individual' or 'collective', got {g.fitness!r}")
+    for name, allowed in g.READINGS.items():
+        if getattr(g, name) not in allowed:
+            choices = ", ".join(repr(a) for a in allowed)
+            raise ConfigError(f"opiga.{name} must be one of {choices}, got {getattr(g, name)!r}")
+    _positive("opiga.wheel_radius_m", g.wheel_radius_m)
     if c.las.cells_per_side < 2:
         raise ConfigError(
             f"las.cells_per_side must be an integer >= 2, got {c.las.cells_per_side!r}"

@@ -14,7 +14,7 @@ import pandas as pd
 
 from . import controllers, kernels
 from .batch import Batch, get_world, pow2
-from .config import SimConfig, steps
+from .config import COLLISION_SENSING, DETECTIONS, SimConfig, steps
 from .environments import generate_layout
 from .errors import ConfigError
 from .geometry import HOME_DIRECT, HOME_STEPS
@@ -83,6 +83,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_CAMERA_SIN] = math.sin(math.radians(r.camera_half_angle_deg))
     # A probability per second as a probability per step: 1 stays exactly 1 (always).
     fp[codes.FP_RECOGNISE] = 1.0 - (1.0 - r.recognition_per_s) ** dt
+    fp[codes.FP_RECOGNISE_SIGHTING] = r.recognition_per_sighting
     fp[codes.FP_LEG_TOL] = r.top_speed_mps * dt
     fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
     fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
@@ -99,6 +100,13 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     # LED encounters: robots count them whatever the controller; OPI-GA can turn them off.
     ip[codes.IP_ENCOUNTERS_ON] = int(config.opiga.encounters)
     ip[codes.IP_COMPASS] = int(r.headings == "compass4")
+    ip[codes.IP_DETECTION] = DETECTIONS.index(r.detection)
+    ip[codes.IP_DWELL_STEPS] = int(round(r.recognition_dwell_s / dt))
+    ip[codes.IP_COLLISION_STOP] = int(round(r.collision_stop_s / dt))
+    ip[codes.IP_COLLISION_SENSE] = COLLISION_SENSING.index(r.collision_sensing)
+    if r.detection == "dwell" and max(config.n_steps, world.capacity[2]) >= 2**24:
+        # kernels/world.py `sight` holds the tracked object and its step exactly in f32
+        raise ConfigError("robot.detection 'dwell' needs runs under 2**24 steps and objects")
     ip[codes.IP_GRID_N] = scene.grid_n
     ip[codes.IP_NAV_N] = scene.nav_n
     fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
