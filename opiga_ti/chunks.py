@@ -21,6 +21,7 @@ from .config import SimConfig
 from .environments import generate_layout
 from .errors import ConfigError
 from .experiments import Cell, apply_settings, scaled_layout, setting_column
+from .regimes import knob_of
 from .rng import string_key, trial_seeds
 from .runs import chunk_file, write_parquet
 from .simulator import simulate
@@ -90,16 +91,16 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float, chunk_trials: int = 0)
             cell.phase,
             cell.layout_scale,
             cell.duration_s,
-            cell.recognition_per_s,
+            cell.recognition,
             cell.settings,
         )
         groups.setdefault(key, []).append(cell)
     chunks = []
-    for (alg, n, side, phase, scale, duration, rate, settings), members in groups.items():
+    for (alg, n, side, phase, scale, duration, value, settings), members in groups.items():
         layout = scaled_layout(base.layout, scale)
         robot = base.robot
-        if rate is not None:
-            robot = dataclasses.replace(robot, recognition_per_s=rate)
+        if value is not None:
+            robot = dataclasses.replace(robot, **{knob_of(base): value})
         config = base.replace(
             algorithm=alg,
             n_robots=n,
@@ -130,9 +131,9 @@ def plan_chunks(cells, base: SimConfig, budget_mb: float, chunk_trials: int = 0)
             pieces.append(current)
         start_from = members[0].start_from_phase
         for k, piece in enumerate(pieces):
-            name = chunk_name(alg, n, side, phase, scale, duration, rate, k, settings)
+            name = chunk_name(alg, n, side, phase, scale, duration, value, k, settings)
             source = start_from and chunk_name(
-                alg, n, side, start_from, scale, duration, rate, k, settings
+                alg, n, side, start_from, scale, duration, value, k, settings
             )
             config_k = config.replace(n_trials=sum(p[2] for p in piece))
             chunks.append(Chunk(name, piece, config_k, source))
@@ -169,7 +170,7 @@ GRID_KEYS = [
     "algorithm",
     "population",
     "learning_time_s",
-    "recognition_per_s",
+    "recognition",
     "trial",
 ]
 
@@ -236,7 +237,8 @@ def compute_chunk(chunk: Chunk, initial_state, arch: str, trace_every: int, prog
             "phase": [c.phase for c, _, n in chunk.cells for _ in range(n)],
             "batch_trial": np.arange(chunk.n_trials),
             "trial_index": trial_in_cell,
-            "recognition_per_s": chunk.config.robot.recognition_per_s,
+            "detection": chunk.config.robot.detection,
+            "recognition": getattr(chunk.config.robot, knob_of(chunk.config)),
         }
     )
     settings = chunk.cells[0][0].settings

@@ -22,9 +22,10 @@ only when named (`--experiment scaling`). `scaling` runs each population with on
 and with a nest per 4 m^2 (`scaling_nests`); `traffic` and `fitness` are the paper's
 future work (section 6), and their cells differ only in settings, so they share trial
 seeds (common random numbers). `sensitivity` repeats the comparison grid at
-`sensitivity_steps` recognition rates spaced evenly in log from 1 (always) down to the base
-config's `robot.recognition_per_s` (the calibrated value in the paper regime), with the
-same trial seeds at every rate (common random numbers).
+`sensitivity_steps` values of the base config's detection knob (`regimes.KNOBS`), from
+"always" to its value (the calibrated one in the paper regime): probabilities and rates
+evenly in log from 1 down, a dwell evenly from 0 up; with the same trial seeds at every
+value (common random numbers).
 """
 
 from __future__ import annotations
@@ -149,7 +150,7 @@ class Cell:
     start_from_phase: str | None = None  # phase whose end states this cell starts from
     layout_scale: float = 1.0  # lengths x this, object counts x its square (scaling)
     duration_s: float | None = None  # None: the base config's
-    recognition_per_s: float | None = None  # None: the base config's robot.recognition_per_s
+    recognition: float | None = None  # None: the base config's detection knob (regimes.KNOBS)
     # ("section.key", value) pairs set on the base config for this cell, e.g.
     # ("layout.cars", 10); each becomes a column "section_key" of the cell's tables.
     # Left out of the trial seeds, so cells that differ only here share them.
@@ -205,18 +206,32 @@ def scaled_layout(spec, k: float):
     )
 
 
-def sensitivity_rates(lowest: float, steps: int) -> list[float]:
-    """`steps` recognition rates (per s) evenly spaced in log from 1 down to `lowest`.
+def sensitivity_values(config: SimConfig, steps: int) -> list[float]:
+    """`steps` values of `config`'s detection knob (`regimes.KNOBS`), from "always" to
+    the config's value: a probability or rate (per s) evenly spaced in log from 1 down to
+    it, a dwell (s) evenly spaced from 0 up to it.
 
     Raises:
-        ConfigError: `lowest` is 1 (nothing to vary) or 0 (no log spacing).
+        ConfigError: the value is "always" (nothing to vary), or 0 for a probability (no
+            log spacing).
     """
-    if not 0 < lowest < 1:
+    from .regimes import knob_of
+
+    knob = knob_of(config)
+    value = getattr(config.robot, knob)
+    if knob == "recognition_dwell_s":
+        if not value > 0:
+            raise ConfigError(
+                f"the sensitivity experiment varies robot.{knob} from 0 up to the config's "
+                f"value, which must be positive, got {value!r}; use --regime paper"
+            )
+        return [float(value * k / (steps - 1)) for k in range(steps)]
+    if not 0 < value < 1:
         raise ConfigError(
-            "the sensitivity experiment varies robot.recognition_per_s from 1 down to the "
-            f"config's value, which must lie in (0, 1), got {lowest!r}; use --regime paper"
+            f"the sensitivity experiment varies robot.{knob} from 1 down to the "
+            f"config's value, which must lie in (0, 1), got {value!r}; use --regime paper"
         )
-    return [float(lowest ** (k / (steps - 1))) for k in range(steps)]
+    return [float(value ** (k / (steps - 1))) for k in range(steps)]
 
 
 def preset(name: str) -> tuple[SimConfig, SweepConfig]:

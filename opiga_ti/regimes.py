@@ -1,30 +1,48 @@
 """The two regimes a run can be in, and the calibrated profile the paper regime loads.
 
-- ``ideal``: the model as built: objects always recognised, continuous headings. Robots
-  find everything within a minute.
-- ``paper``: the paper's compass headings (Table 5) and the recognition rate fitted by
-  ``python -m opiga_ti.calibrate`` on one target, Table 2's OPI-GA mean at 20 s (RN, 10
-  robots), read from a profile (``opiga_ti/profiles/paper.toml`` unless another is named).
+- ``ideal``: the model as built: every object in view recognised, continuous headings.
+  Robots find everything within a minute.
+- ``paper``: the settings of a profile (``opiga_ti/profiles/paper.toml`` unless another
+  is named): the paper's compass headings (Table 5), the detection model, and its knob
+  fitted by ``python -m opiga_ti.calibrate`` on one target, Table 2's OPI-GA mean at 20 s
+  (RN, 10 robots). A profile may set any other config value too: the shipped
+  ``paper-per-second.toml`` holds the readings of the model's first version.
 
-A regime only sets ``robot.headings`` and ``robot.recognition_per_s``; a config file or
-Python can still set either afterwards.
+A regime only sets what its settings name; a config file or Python can still set any
+value afterwards.
 """
 
 from __future__ import annotations
 
-import dataclasses
 import math
 from pathlib import Path
 
-from .config import HEADINGS, SimConfig
+from .config import SimConfig
 from .errors import ConfigError
-from .values import read_toml
+from .values import merge, read_toml
 
 REGIMES = ("paper", "ideal")
-PROFILE_PATH = Path(__file__).resolve().parent / "profiles" / "paper.toml"
-PROFILE_KEYS = {  # key -> type, every key a profile must hold
-    "recognition_per_s": float,
-    "headings": str,
+PROFILES = Path(__file__).resolve().parent / "profiles"
+PROFILE_PATH = PROFILES / "paper.toml"
+# The robot settings of the ideal regime: continuous headings, and every detection
+# model's knob at "always".
+IDEAL = {
+    "robot": {
+        "headings": "continuous",
+        "recognition_per_s": 1.0,
+        "recognition_per_sighting": 1.0,
+        "recognition_dwell_s": 0.0,
+    }
+}
+# Each detection model's fitted knob (robot.detection -> key of [robot]).
+KNOBS = {
+    "per_second": "recognition_per_s",
+    "per_sighting": "recognition_per_sighting",
+    "dwell": "recognition_dwell_s",
+}
+PROFILE_KEYS = {  # key -> type, every key a profile's [profile] table must hold
+    "knob": str,
+    "value": float,
     "target_collected": float,
     "achieved_mean": float,
     "achieved_se": float,
@@ -44,8 +62,14 @@ def check_regime(regime: str) -> str:
     return regime
 
 
+def knob_of(config: SimConfig) -> str:
+    """The `[robot]` key the calibration fits for this config's detection model."""
+    return KNOBS[config.robot.detection]
+
+
 def load_profile(path=None) -> dict:
-    """The profile's values (`PROFILE_KEYS`), checked; ConfigError if unusable."""
+    """A profile's `[profile]` values (`PROFILE_KEYS`), its `settings` (a nested dict of
+    config overrides) and its `path`, checked; ConfigError if unusable."""
     path = Path(path or PROFILE_PATH)
     data = read_toml(path, "profile", "; run python -m opiga_ti.calibrate")
     profile = data.get("profile")
@@ -56,25 +80,33 @@ def load_profile(path=None) -> dict:
         number = kind is float and isinstance(value, int) and not isinstance(value, bool)
         if not (type(value) is kind or number):
             raise ConfigError(f"profile {path}: {key} must be a {kind.__name__}, got {value!r}")
-    p = profile["recognition_per_s"]
-    if not (math.isfinite(p) and 0.0 <= p <= 1.0):
-        raise ConfigError(f"profile {path}: recognition_per_s must lie in [0, 1], got {p!r}")
-    if profile["headings"] not in HEADINGS:
-        raise ConfigError(f"profile {path}: headings must be one of {', '.join(HEADINGS)}")
-    return {**profile, "path": str(path)}
+    settings = data.get("settings")
+    if not isinstance(settings, dict):
+        raise ConfigError(f"profile {path} has no [settings] table")
+    try:
+        config = merge(SimConfig(), settings)
+    except ConfigError as exc:
+        raise ConfigError(f"profile {path}: {exc}") from None
+    section, _, key = profile["knob"].partition(".")
+    if section != "robot" or key not in KNOBS.values():
+        raise ConfigError(
+            f"profile {path}: knob must be one of robot.{', robot.'.join(KNOBS.values())}"
+        )
+    value = getattr(config.robot, key)
+    if not (math.isfinite(profile["value"]) and value == profile["value"]):
+        raise ConfigError(f"profile {path}: [settings] robot.{key} must equal value")
+    return {**profile, "settings": settings, "path": str(path)}
 
 
-def robot_settings(regime: str, profile_path=None) -> dict:
-    """The `[robot]` values a regime sets: none for ideal, the profile's for paper."""
+def regime_settings(regime: str, profile_path=None) -> dict:
+    """The config overrides (nested dict) a regime sets: `IDEAL`, or the profile's."""
     if check_regime(regime) == "ideal":
         if profile_path is not None:
             raise ConfigError("a profile sets the paper regime's knob; it needs regime paper")
-        return {"headings": "continuous", "recognition_per_s": 1.0}
-    profile = load_profile(profile_path)
-    return {"headings": profile["headings"], "recognition_per_s": profile["recognition_per_s"]}
+        return IDEAL
+    return load_profile(profile_path)["settings"]
 
 
 def in_regime(config: SimConfig, regime: str, profile_path=None) -> SimConfig:
-    """`config` with the regime's robot settings."""
-    robot = dataclasses.replace(config.robot, **robot_settings(regime, profile_path))
-    return config.replace(robot=robot)
+    """`config` with the regime's settings."""
+    return merge(config, regime_settings(regime, profile_path))

@@ -63,7 +63,7 @@ SORT_KEYS = [
     "algorithm",
     "population",
     "learning_time_s",
-    "recognition_per_s",
+    "recognition",
     "trial",
 ]
 TIMING_COLUMNS = ["chunk", "chunk_wall_s", "throughput_robot_steps_per_s"]

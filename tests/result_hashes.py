@@ -1,14 +1,15 @@
 """Hashes of simulate()'s result tables over a fixed set of check configs.
 
-A refactor or a speed change must leave them unchanged; a change of a modelling default
-must leave them unchanged once `READINGS` selects the old reading. Run from the project
-root:
+A refactor or a speed change must leave them unchanged. The check configs select the
+model's first readings (`opiga_ti/profiles/paper-per-second.toml`), so a new default
+elsewhere leaves them unchanged too; `tests/data/first_version_hashes.json` holds their
+hashes as the first version computed them (a test compares). Run from the project root:
 
-    python -m tests.result_hashes            # print {config: {table: sha256}} as JSON
+    python -m tests.result_hashes                # print {config: {table: sha256}} as JSON
     python -m tests.result_hashes --check FILE   # compare with a saved print; exit 1 if any differ
 
 The check configs are every built-in algorithm in RN and Urban (10 robots, 2 trials,
-120 s), in the paper regime of the profile in `PROFILE` and in the ideal regime.
+120 s), in that profile's paper regime and in the ideal regime on top of it.
 """
 
 from __future__ import annotations
@@ -17,13 +18,11 @@ import argparse
 import hashlib
 import json
 import sys
+from pathlib import Path
 
 import pandas as pd
 
-# The readings the check configs select, as (section, key) -> value: the readings the
-# hashes were first taken with, so a new default elsewhere leaves them unchanged.
-READINGS: dict[tuple[str, str], object] = {}
-PROFILE = None  # None: the package's paper profile
+FIRST_VERSION = Path(__file__).resolve().parent / "data" / "first_version_hashes.json"
 ALGORITHMS = ("crw", "levy", "opiga", "las", "scaam")
 ENVS = ("rn", "urban")
 TABLES = ("trials", "robots", "objects", "generations")
@@ -32,11 +31,10 @@ TIMING_COLUMNS = ("kernel_s", "python_s", "total_s", "cpu_s", "throughput_robot_
 
 def check_configs():
     """{name: SimConfig} of the check configs."""
-    import dataclasses
-
     from opiga_ti import SimConfig
-    from opiga_ti.regimes import in_regime
+    from opiga_ti.regimes import PROFILES, in_regime
 
+    first = PROFILES / "paper-per-second.toml"
     configs = {}
     for regime in ("paper", "ideal"):
         for env in ENVS:
@@ -44,12 +42,10 @@ def check_configs():
                 base = SimConfig(
                     env=env, algorithm=alg, n_robots=10, n_trials=2, duration_s=120.0, seed=5
                 )
-                c = in_regime(base, regime, PROFILE if regime == "paper" else None)
-                for (section, key), value in READINGS.items():
-                    c = c.replace(
-                        **{section: dataclasses.replace(getattr(c, section), **{key: value})}
-                    )
-                configs[f"{regime}/{env}/{alg}"] = c
+                config = in_regime(base, "paper", first)
+                if regime == "ideal":
+                    config = in_regime(config, "ideal")
+                configs[f"{regime}/{env}/{alg}"] = config
     return configs
 
 
@@ -63,6 +59,7 @@ def table_hash(frame: pd.DataFrame | None) -> str:
 
 
 def hashes() -> dict:
+    """{config name: {table: hash}} of every check config."""
     from opiga_ti import kernels, simulate
 
     kernels.init("cpu")
@@ -81,16 +78,19 @@ def main(argv=None) -> int:
     if args.check is None:
         print(json.dumps(now, indent=1, sort_keys=True))
         return 0
-    with open(args.check) as f:
-        saved = json.load(f)
-    differ = [
+    differ = differences(now, json.loads(Path(args.check).read_text()))
+    print("\n".join(differ) if differ else f"all {len(now)} configs identical")
+    return 1 if differ else 0
+
+
+def differences(now: dict, saved: dict) -> list[str]:
+    """ "config: table" of every table whose hash differs from (or is missing in) `saved`."""
+    return [
         f"{name}: {table}"
         for name in sorted(saved)
         for table in TABLES
         if now.get(name, {}).get(table) != saved[name][table]
     ]
-    print("\n".join(differ) if differ else f"all {len(saved)} configs identical")
-    return 1 if differ else 0
 
 
 if __name__ == "__main__":

@@ -3,50 +3,75 @@ and writes a profile the sweep then uses, and bad regimes, profiles and knobs ar
 
 import json
 
+import numpy as np
 import pytest
 
 from opiga_ti import ConfigError, SimConfig, calibrate, sweep
 from opiga_ti.cli import run_cli
-from opiga_ti.regimes import PROFILE_PATH, in_regime, load_profile
+from opiga_ti.regimes import PROFILE_PATH, PROFILES, in_regime, knob_of, load_profile
 
 
 def test_the_shipped_profile_loads_and_puts_a_config_in_the_paper_regime():
     profile = load_profile()
-    assert profile["headings"] == "compass4" and 0 < profile["recognition_per_s"] < 1
+    assert profile["knob"] == f"robot.{knob_of(SimConfig())}"
+    assert 0 < profile["value"] < 1
     assert profile["fit_trials"] >= 60 and profile["check_trials"] >= 100
     paper = in_regime(SimConfig(), "paper")
     assert paper.robot.headings == "compass4"
-    assert paper.robot.recognition_per_s == profile["recognition_per_s"]
+    assert getattr(paper.robot, knob_of(paper)) == profile["value"]
     assert in_regime(paper, "ideal") == SimConfig()
+
+
+def test_the_first_versions_profile_selects_its_readings():
+    old = in_regime(SimConfig(), "paper", PROFILES / "paper-per-second.toml")
+    assert old.robot.detection == "per_second" and 0 < old.robot.recognition_per_s < 1e-3
+    assert (old.opiga.crossover_first, old.opiga.energy_out) == ("own", "reset_resample")
+    ideal = in_regime(old, "ideal")
+    assert ideal.robot.recognition_per_s == 1.0 and ideal.opiga == old.opiga
 
 
 def test_a_tiny_calibration_writes_a_profile_the_sweep_then_loads(tmp_path, capsys):
     out = tmp_path / "profile.toml"
     args = ["--trials", "3", "--check-trials", "2", "--duration", "60", "--target", "1.0"]
     assert run_cli(calibrate.main, [*args, "--no-progress", "--out", str(out)]) == 0
-    assert "recognition_per_s" in capsys.readouterr().out
+    assert "recognition_per_sighting" in capsys.readouterr().out
     profile = load_profile(out)
     assert (profile["fit_trials"], profile["check_trials"], profile["target_collected"]) == (
         3,
         2,
         1,
     )
-    assert 1e-5 <= profile["recognition_per_s"] <= 0.1
+    assert profile["knob"] == "robot.recognition_per_sighting"
+    assert 1e-3 <= profile["value"] <= 1
     run = tmp_path / "run"
     flags = ["--experiment", "encounters", "--preset", "quick", "--trials", "1"]
     flags += ["--regime", "paper", "--profile", str(out), "--out", str(run)]
     assert run_cli(sweep.main, ["--no-progress", "--no-figures", *flags]) == 0
     manifest = json.loads((run / "encounters" / "manifest.json").read_text())
     assert manifest["regime"] == "paper"
-    assert manifest["profile"]["recognition_per_s"] == profile["recognition_per_s"]
+    assert manifest["profile"]["value"] == profile["value"]
     robot = manifest["resolved_config"]["sim"]["robot"]
-    assert robot["recognition_per_s"] == profile["recognition_per_s"]
+    assert robot["recognition_per_sighting"] == profile["value"]
     assert robot["headings"] == "compass4"
+
+
+def test_a_calibration_fits_the_knob_of_the_configs_detection_model(tmp_path):
+    cfg = tmp_path / "dwell.toml"
+    cfg.write_text('[robot]\ndetection = "dwell"\n[opiga]\ncrossover_first = "own"\n')
+    out = tmp_path / "dwell_profile.toml"
+    args = ["--trials", "2", "--check-trials", "1", "--duration", "30", "--target", "1.0"]
+    args += ["--config", str(cfg), "--bracket", "0", "3", "--no-progress", "--out", str(out)]
+    assert run_cli(calibrate.main, args) == 0
+    profile = load_profile(out)
+    assert profile["knob"] == "robot.recognition_dwell_s" and 0 <= profile["value"] <= 3
+    config = in_regime(SimConfig(), "paper", out)
+    assert config.robot.detection == "dwell" and config.opiga.crossover_first == "own"
+    assert config.robot.recognition_dwell_s == profile["value"]
 
 
 def test_the_presets_run_in_their_regimes_and_a_config_file_still_wins(tmp_path):
     cfg = tmp_path / "c.toml"
-    cfg.write_text("duration_s = 3.0\n[robot]\nrecognition_per_s = 0.5\n")
+    cfg.write_text("duration_s = 3.0\n[robot]\nrecognition_per_sighting = 0.5\n")
     for preset, regime in (("paper", "paper"), ("quick", "ideal")):
         run = tmp_path / preset
         flags = ["--experiment", "encounters", "--preset", preset, "--trials", "1"]
@@ -55,7 +80,7 @@ def test_the_presets_run_in_their_regimes_and_a_config_file_still_wins(tmp_path)
         manifest = json.loads((run / "encounters" / "manifest.json").read_text())
         assert manifest["regime"] == regime
         robot = manifest["resolved_config"]["sim"]["robot"]
-        assert robot["recognition_per_s"] == 0.5  # the file's value, over the regime's
+        assert robot["recognition_per_sighting"] == 0.5  # the file's value, over the regime's
         assert robot["headings"] == ("compass4" if regime == "paper" else "continuous")
 
 
@@ -64,17 +89,21 @@ def test_the_presets_run_in_their_regimes_and_a_config_file_still_wins(tmp_path)
     [
         (sweep.main, ["--regime", "webots"], "unknown regime 'webots'; choose one of paper, ideal"),
         (sweep.main, ["--profile", "{tmp}/none.toml"], "profile {tmp}/none.toml not found"),
-        (sweep.main, ["--profile", "{tmp}/bad.toml"], "recognition_per_s must be a float"),
+        (sweep.main, ["--profile", "{tmp}/bad.toml"], "knob must be a str, got 3"),
         (sweep.main, ["--regime", "ideal", "--profile", str(PROFILE_PATH)], "needs regime paper"),
         (calibrate.main, ["--regime", "webots"], "unknown regime 'webots'"),
         (calibrate.main, ["--trials", "0"], "--trials must be >= 1, got 0"),
-        (calibrate.main, ["--bracket", "0.1", "0.01"], "--bracket needs 0 < LO < HI <= 1"),
+        (
+            calibrate.main,
+            ["--bracket", "0.1", "0.01"],
+            "--bracket for recognition_per_sighting needs 0 < LO < HI <= 1",
+        ),
         (calibrate.main, ["--target", "nan"], "--target must be positive"),
         (calibrate.main, ["--out", "{tmp}/bad.toml/x"], "is not a folder"),
     ],
 )
 def test_bad_regimes_profiles_and_knobs_are_one_line_errors(main, args, words, tmp_path, capsys):
-    (tmp_path / "bad.toml").write_text('[profile]\nrecognition_per_s = "often"\n')
+    (tmp_path / "bad.toml").write_text("[profile]\nknob = 3\n")
     args = [a.replace("{tmp}", str(tmp_path)) for a in args]
     extra = ["--no-progress", "--no-figures", "--out", str(tmp_path / "o")]
     code = run_cli(main, args + (extra if main is sweep.main else []))
@@ -86,3 +115,25 @@ def test_bad_regimes_profiles_and_knobs_are_one_line_errors(main, args, words, t
 def test_a_knob_out_of_range_is_refused_from_python():
     with pytest.raises(ConfigError, match="robot.recognition_per_s must lie in"):
         SimConfig(robot={"recognition_per_s": -0.1})
+
+
+@pytest.mark.slow
+def test_the_first_versions_profile_gives_the_first_versions_tables():
+    """Every new reading left at its first value gives the first version's tables (20
+    check configs, both regimes, every built-in algorithm; tests/result_hashes.py)."""
+    from . import result_hashes
+
+    saved = json.loads(result_hashes.FIRST_VERSION.read_text())
+    assert result_hashes.differences(result_hashes.hashes(), saved) == []
+
+
+def test_the_baselines_move_at_opigas_mean_initial_speed():
+    from opiga_ti.controllers.opiga import gene_speed_mps
+
+    for speed_map in ("rev_per_s_capped", "fraction_of_top"):
+        config = SimConfig(opiga={"speed_map": speed_map})
+        genes = 10.0 * np.arange(2**config.opiga.speed_bits) / (2**config.opiga.speed_bits - 1)
+        mean = gene_speed_mps(genes, config).mean()
+        first = in_regime(config, "paper", PROFILES / "paper-per-second.toml")
+        robot = config.robot if speed_map == "rev_per_s_capped" else first.robot
+        assert robot.baseline_speed_mps == pytest.approx(mean, abs=1e-3)

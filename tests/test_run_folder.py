@@ -68,6 +68,7 @@ def split_run(tmp_path_factory):
     return config, root / "whole"
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", EXPERIMENTS)
 def test_split_chunks_give_every_planned_row(split_run, name):
     config, run = split_run
@@ -77,7 +78,7 @@ def test_split_chunks_give_every_planned_row(split_run, name):
     trials = pd.read_parquet(run / name / "trials.parquet")
     assert len(trials) == sum(c.n_trials for c in cells)
     # Every (cell, trial) once: no chunk overwrote another.
-    keys = ["phase", "algorithm", "env", "population", "learning_time_s", "recognition_per_s"]
+    keys = ["phase", "algorithm", "env", "population", "learning_time_s", "recognition"]
     keys += sorted({setting_column(k) for c in cells for k, _ in c.settings})  # traffic, ...
     keys.append("trial")
     assert not trials.duplicated(keys).any()
@@ -173,6 +174,7 @@ def kill_setup(split_run):
 @settings(
     max_examples=8, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture]
 )
+@pytest.mark.slow
 @given(kill_at=st.integers(min_value=0, max_value=10_000), torn=st.booleans())
 @example(kill_at=0, torn=True)  # the first manifest, before any folder exists
 @example(kill_at=-1, torn=False)  # the last write: the final manifest

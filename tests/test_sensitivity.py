@@ -81,6 +81,7 @@ sensitivity_steps = 2
 """
 
 
+@pytest.mark.slow
 def test_the_experiment_runs_with_shared_seeds_and_gives_its_figure(tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text(SMALL)
