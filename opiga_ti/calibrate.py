@@ -45,7 +45,7 @@ DEFAULT_OUT = Path("runs") / "calibration" / "profile.toml"
 # falls as the dwell grows.
 BRACKETS = {
     "recognition_per_s": ((1e-5, 0.1), True),
-    "recognition_per_sighting": ((1e-3, 1.0), True),
+    "recognition_per_sighting": ((1e-5, 1.0), True),
     "recognition_dwell_s": ((0.0, 10.0), False),
 }
 

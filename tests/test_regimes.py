@@ -42,7 +42,7 @@ def test_a_tiny_calibration_writes_a_profile_the_sweep_then_loads(tmp_path, caps
         1,
     )
     assert profile["knob"] == "robot.recognition_per_sighting"
-    assert 1e-3 <= profile["value"] <= 1
+    assert 1e-5 <= profile["value"] <= 1
     run = tmp_path / "run"
     flags = ["--experiment", "encounters", "--preset", "quick", "--trials", "1"]
     flags += ["--regime", "paper", "--profile", str(out), "--out", str(run)]
