@@ -1,14 +1,31 @@
+"""What the whole test run shares: one Taichi CPU runtime, one offline kernel cache for
+every process of the run, and the spiral plugin.
+
+Every process a test starts (pytest-xdist workers, subprocesses, Dask workers) inherits
+the environment set here, so they all compile kernels with the same Taichi settings
+(one CPU thread each: the offline cache keys include the thread count) into the same
+folder, and a kernel one process compiled and saved at its exit loads in the next.
+"""
+
+import os
 from pathlib import Path
 
 import pytest
 
-from opiga_ti import kernels
-from opiga_ti.controllers import load_plugin
-
-EXAMPLES = Path(__file__).resolve().parent.parent / "examples"
+ROOT = Path(__file__).resolve().parent.parent
+EXAMPLES = ROOT / "examples"
 SPIRAL = EXAMPLES / "spiral_search.py"
-# A controller from outside the package goes through every shared controller test.
-load_plugin(str(SPIRAL))
+KERNEL_CACHE = ROOT / ".ticache"  # ignored by git
+
+os.environ.setdefault("TI_OFFLINE_CACHE_FILE_PATH", str(KERNEL_CACHE))
+os.environ.setdefault("TI_CPU_MAX_NUM_THREADS", "1")
+
+from opiga_ti import kernels  # noqa: E402  (after the environment above)
+from opiga_ti.controllers import BUILT_IN, load_plugin  # noqa: E402
+
+# Every controller the shared controller tests run: the built-in five and one from outside
+# the package (examples/spiral_search.py, registered by the `spiral` fixture).
+CONTROLLERS = tuple(sorted((*BUILT_IN, "spiral")))
 
 
 @pytest.fixture(scope="session", autouse=True)
@@ -16,3 +33,10 @@ def taichi_cpu():
     """One CPU runtime for the whole session (ti.init resets everything made before it)."""
     kernels.init("cpu")
     yield
+
+
+@pytest.fixture(scope="session")
+def spiral():
+    """The spiral controller registered from examples/spiral_search.py; its name."""
+    load_plugin(str(SPIRAL))
+    return "spiral"

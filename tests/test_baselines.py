@@ -11,6 +11,7 @@ from opiga_ti.layouts import LayoutSpec
 from opiga_ti.simulator import prepare
 
 from . import kernel_harness as kh
+from .conftest import CONTROLLERS
 from .helpers import assert_inside_and_out_of_buildings, assert_objects_conserved
 
 
@@ -21,8 +22,8 @@ def test_the_registry_holds_the_papers_five_with_their_own_kernels():
     assert [k.name for k in kernels] == list(BUILT_IN)
 
 
-@pytest.fixture(scope="module", params=sorted(REGISTRY))
-def urban_run(request):
+@pytest.fixture(scope="module", params=CONTROLLERS)
+def urban_run(request, spiral):
     config = SimConfig(
         env="urban",
         algorithm=request.param,
@@ -35,14 +36,17 @@ def urban_run(request):
     return config, simulate(config)
 
 
+@pytest.mark.slow
 def test_every_controller_stays_inside_and_out_of_buildings(urban_run):
     assert_inside_and_out_of_buildings(urban_run[1])
 
 
+@pytest.mark.slow
 def test_every_controller_conserves_objects(urban_run):
     assert_objects_conserved(urban_run[1].trials)
 
 
+@pytest.mark.slow
 def test_every_controller_is_deterministic(urban_run):
     config, result = urban_run
     again = simulate(config)
@@ -94,6 +98,7 @@ def test_levy_run_lengths_have_exponent_two():
     assert abs(mu - 2.0) < 0.15, mu
 
 
+@pytest.mark.slow
 def test_levy_robots_run_straight_between_turns():
     config = SimConfig(
         env="rn",
@@ -125,6 +130,7 @@ def test_las_reward_and_penalty_match_hand_worked_vectors():
     np.testing.assert_allclose(batch.get("las_p")[0, 0], want, rtol=1e-5)
 
 
+@pytest.mark.slow
 def test_a_las_robot_rewarded_in_a_cell_returns_to_it_more_often_than_chance():
     p = np.full(25, 1 / 25)
     for _ in range(10):
@@ -186,6 +192,7 @@ def _distinct_cells(algorithm):
     return per_robot, early
 
 
+@pytest.mark.slow
 def test_scaam_robots_cover_more_cells_than_crw_robots():
     scaam, crw = _distinct_cells("scaam"), _distinct_cells("crw")
     assert scaam[0] > crw[0]  # distinct 10 cm cells per robot over 600 s
@@ -193,8 +200,8 @@ def test_scaam_robots_cover_more_cells_than_crw_robots():
 
 
 # ---------------------------------------------------------------- learned state
-@pytest.mark.parametrize("algorithm", sorted(REGISTRY))
-def test_learned_state_carries_into_a_new_trial(algorithm):
+@pytest.mark.parametrize("algorithm", CONTROLLERS)
+def test_learned_state_carries_into_a_new_trial(algorithm, spiral):
     config = SimConfig(env="pl", algorithm=algorithm, n_robots=6, n_trials=2, duration_s=120.0)
     first = simulate(config)
     cls = REGISTRY[algorithm]
@@ -209,7 +216,7 @@ def test_learned_state_carries_into_a_new_trial(algorithm):
     else:
         np.testing.assert_allclose(batch.get("pmf"), first.end_state["pmf"])
         np.testing.assert_array_equal(batch.get("succ"), first.end_state["succ"])
-        from opiga_ti.controllers.opiga import decode
+        from opiga_ti.controllers.opiga import decode, gene_speed_mps
 
-        speed = 0.813 * decode(first.end_state["speed"], 0, 10) / 10
+        speed = gene_speed_mps(decode(first.end_state["speed"], 0, 10), config)
         np.testing.assert_allclose(batch.get("speed"), speed, rtol=1e-6)

@@ -10,6 +10,7 @@ from opiga_ti.cli import run_cli
 from opiga_ti.controllers import names
 
 
+@pytest.mark.slow
 def test_bench_quick_writes_every_case(tmp_path, capsys):
     out = tmp_path / "bench.json"
     args = ["--trials", "4", "--duration", "2", "--repeat", "1", "--scaling", "2000"]
@@ -37,6 +38,7 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     assert "scaling (paper): one trial" in capsys.readouterr().out
 
 
+@pytest.mark.slow
 def test_a_traffic_row_pairs_runs_with_and_without_cars():
     from opiga_ti.bench import paper_regime, traffic_case
 

@@ -42,6 +42,7 @@ def test_collective_fitness_is_the_individual_one_with_the_team_mean():
     np.testing.assert_array_equal(collective_fitness(*alone), fitness(*alone))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env", ["rn", "urban"])
 def test_with_one_robot_collective_and_individual_runs_are_identical(env):
     kw = dict(env=env, n_robots=1, n_trials=3, duration_s=60.0)
@@ -119,6 +120,7 @@ def test_fused_and_per_step_schedules_agree_on_a_collective_run(collective_run):
     _same_tables(fused, per_step)
 
 
+@pytest.mark.slow
 def test_the_spatial_worlds_schedules_agree_on_a_collective_run():
     """All-pairs sensing (fused) against the cell list (per step), where sensing and
     acting run as separate passes because on_drop writes team_c_g."""

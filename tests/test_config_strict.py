@@ -72,6 +72,7 @@ def _run(tmp_path, config_text, *flags):
     return json.loads((out / "encounters" / "manifest.json").read_text())
 
 
+@pytest.mark.slow
 def test_a_flag_given_wins_over_the_file_and_one_not_given_leaves_it(tmp_path):
     text = "seed = 5\nduration_s = 4.0\n"
     assert _run(tmp_path, text)["root_seed"] == 5

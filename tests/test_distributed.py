@@ -19,8 +19,12 @@ distributed = pytest.importorskip("distributed")
 
 ROOT = Path(__file__).resolve().parents[1]
 EVERY = [n for n in experiment_names() if n != "sensitivity"]  # sensitivity: paper regime only
-# Small, and two controllers (the scaling study's): every experiment, few kernels to compile
-# in each fresh worker process.
+# What crosses the process boundary on a cluster: chunks that depend on other chunks'
+# end states (generalization: two controllers, two phases) and a lone chunk (encounters).
+# Every other experiment's chunks are the same kind of task (a Cell and a config, pickled);
+# the shards test below runs every experiment. Few kernels to compile per fresh worker.
+ON_CLUSTER = ["generalization", "encounters"]
+# Small, and two controllers (the scaling study's).
 GRIDS = {"scaling_populations": [15, 60], "algorithms": ["opiga", "crw"]}
 SMALL = {"duration_s": 8.0, "layout": {"n_objects": 8}, "sweep": GRIDS}
 TABLES = ("trials", "generations", "trace")
@@ -70,14 +74,16 @@ def client():
     cluster.close()
 
 
+@pytest.mark.slow
 def test_a_two_worker_cluster_gives_the_in_process_tables(in_process, client, tmp_path):
-    tables = small_run(tmp_path / "dask", client)
-    assert digest(tmp_path / "dask", EVERY) == in_process[1]
+    tables = small_run(tmp_path / "dask", client, ON_CLUSTER)
+    assert digest(tmp_path / "dask", ON_CLUSTER) == of(in_process[1], ON_CLUSTER)
     assert tables["generalization"].equals(
         pd.read_parquet(in_process[0] / "generalization" / "trials.parquet")
     )
 
 
+@pytest.mark.slow
 def test_a_worker_killed_mid_run_loses_and_doubles_nothing(in_process, client, tmp_path):
     out = tmp_path / "killed"
     pids = list(client.run(os.getpid).values())
@@ -100,6 +106,7 @@ def test_a_worker_killed_mid_run_loses_and_doubles_nothing(in_process, client, t
     assert digest(out, KILLED) == of(in_process[1], KILLED)
 
 
+@pytest.mark.slow
 def test_a_client_killed_mid_run_resumes_to_the_same_tables(in_process, tmp_path):
     out = tmp_path / "resumed"
     config = tmp_path / "small.toml"
@@ -117,6 +124,7 @@ def test_a_client_killed_mid_run_resumes_to_the_same_tables(in_process, tmp_path
     assert digest(out, RESUMED) == of(in_process[1], RESUMED)
 
 
+@pytest.mark.slow
 def test_shards_then_merge_equal_a_single_run(in_process, tmp_path):
     out = tmp_path / "sharded"
     first = small_run(out, shard=(0, 2))
@@ -127,6 +135,7 @@ def test_shards_then_merge_equal_a_single_run(in_process, tmp_path):
     assert digest(out, EVERY) == in_process[1]
 
 
+@pytest.mark.slow
 def test_the_python_api_without_out_writes_nothing(in_process, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     tables = sweep.run(["encounters"], "quick", None, None, SMALL, trials=1, trace_every=50)
@@ -136,6 +145,7 @@ def test_the_python_api_without_out_writes_nothing(in_process, tmp_path, monkeyp
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow
 def test_an_unreachable_scheduler_is_one_line_within_ten_seconds():
     t0 = time.perf_counter()
     out = subprocess.run(

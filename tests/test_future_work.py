@@ -53,6 +53,7 @@ def test_nests_lie_on_a_grid_and_leave_out_buildings():
     assert nearest_nest(city.objects, city.nests)[0].min() > city.nest_radius_m
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env", ["rn", "urban"])
 @pytest.mark.parametrize("world", ["grid", "spatial"])
 def test_every_delivery_is_into_a_nest_and_the_nearest_one(env, world):
@@ -100,6 +101,7 @@ def test_lanes_keep_off_buildings_and_each_other():
     assert (lane_of[pairs[:, 0]] == lane_of[pairs[:, 1]]).all()  # other lanes are half a street off
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("world", ["grid", "spatial"])
 def test_cars_keep_to_their_lanes_and_off_robots_in_both_schedules(world):
     kw = {"spatial": "on"} if world == "spatial" else {}
@@ -189,6 +191,7 @@ def test_traffic_and_fitness_experiments_run_in_the_quick_preset(tmp_path):
     assert "## Traffic: cars" in report and "## Fitness: individual against collective" in report
 
 
+@pytest.mark.slow
 def test_a_layout_file_lists_its_own_nests(tmp_path):
     """Nests given as a list (a layout file's `nests`) are homed to and delivered into."""
     base = generate("rn", 11, LayoutSpec(side_m=4.0, n_objects=40))

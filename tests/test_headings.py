@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from opiga_ti import SimConfig, simulate
-from opiga_ti.controllers import REGISTRY
 
+from .conftest import CONTROLLERS
 from .helpers import small
 
 COMPASS = {"headings": "compass4"}
@@ -19,8 +19,8 @@ def _off_axis_deg(trace) -> np.ndarray:
     return np.abs((deg + 45.0) % 90.0 - 45.0)
 
 
-@pytest.mark.parametrize("algorithm", sorted(REGISTRY))
-def test_compass_headings_take_only_the_four_values(algorithm):
+@pytest.mark.parametrize("algorithm", CONTROLLERS)
+def test_compass_headings_take_only_the_four_values(algorithm, spiral):
     config = small(algorithm=algorithm, n_robots=10, duration_s=60.0, trace_every=1, robot=COMPASS)
     result = simulate(config)
     assert _off_axis_deg(result.trace).max() < 1e-4
@@ -32,6 +32,7 @@ def test_compass_headings_take_only_the_four_values(algorithm):
     assert _off_axis_deg(free.trace).max() > 10.0  # approach and homing steer straight
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["opiga", "levy", "las"])
 def test_compass_headings_in_cell_list_worlds_with_the_per_step_schedule(algorithm):
     config = small(
@@ -52,7 +53,7 @@ def test_compass_headings_in_cell_list_worlds_with_the_per_step_schedule(algorit
 
 def test_a_robot_that_never_recognises_never_picks_anything_up():
     for headings in ("continuous", "compass4"):
-        robot = {"headings": headings, "recognition_per_s": 0.0}
+        robot = {"headings": headings, "detection": "per_second", "recognition_per_s": 0.0}
         result = simulate(small(algorithm="crw", duration_s=60.0, trace_every=4, robot=robot))
         assert result.trials["pickups"].sum() == 0
         assert set(result.trace["state"]) == {0}  # never approaching, never homing
@@ -62,15 +63,15 @@ def test_a_robot_that_never_recognises_never_picks_anything_up():
 def test_rarer_recognition_means_fewer_deliveries():
     means = []
     for p in (1.0, 0.05, 0.005):
-        robot = {"headings": "compass4", "recognition_per_s": p}
+        robot = {"headings": "compass4", "detection": "per_second", "recognition_per_s": p}
         config = SimConfig(env="rn", algorithm="crw", n_robots=10, n_trials=6, duration_s=120.0)
         means.append(simulate(config.replace(robot=robot)).trials["collected"].mean())
     assert means[0] > means[1] > means[2], means
 
 
-@pytest.mark.parametrize("algorithm", sorted(REGISTRY))
-def test_compass_and_recognition_give_the_same_results_in_both_schedules(algorithm):
-    robot = {"headings": "compass4", "recognition_per_s": 0.2}
+@pytest.mark.parametrize("algorithm", CONTROLLERS)
+def test_compass_and_recognition_give_the_same_results_in_both_schedules(algorithm, spiral):
+    robot = {"headings": "compass4", "detection": "per_second", "recognition_per_s": 0.2}
     config = small(algorithm=algorithm, n_robots=6, n_trials=3, duration_s=40.0, robot=robot)
     fused = simulate(config.replace(schedule="fused")).robots
     per_step = simulate(config.replace(schedule="per_step")).robots

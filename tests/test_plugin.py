@@ -33,7 +33,7 @@ def test_the_package_does_not_know_the_spiral():
     assert mentions == []
 
 
-def test_the_spiral_is_registered_with_its_settings():
+def test_the_spiral_is_registered_with_its_settings(spiral):
     assert names()[-1] == "spiral" and get("spiral") is REGISTRY["spiral"]
     config = merge(SimConfig(algorithm="spiral"), {"spiral": {"leg_m": 0.5}})
     assert config.section("spiral").leg_m == 0.5
@@ -45,11 +45,12 @@ def test_the_spiral_is_registered_with_its_settings():
         merge(SimConfig(), {"spiral": {"turns": 3}})
 
 
-def test_the_spiral_turns_left_after_legs_that_grow():
+@pytest.mark.slow
+def test_the_spiral_turns_left_after_legs_that_grow(spiral):
     """Alone in an empty arena from the nest, a robot's legs are L, L, 2L, 2L, ..."""
     config = SimConfig(
-        algorithm="spiral", n_robots=1, n_trials=1, duration_s=20.0, trace_every=1,
-        robot={"headings": "compass4", "recognition_per_s": 0.0},
+        algorithm="spiral", n_robots=1, n_trials=1, duration_s=14.0, trace_every=1,  # no wall yet
+        robot={"headings": "compass4", "recognition_per_sighting": 0.0},
         layout={"n_objects": 1},
     )  # fmt: skip
     trace = simulate(config).trace
@@ -65,11 +66,12 @@ def test_the_spiral_turns_left_after_legs_that_grow():
 
 
 @pytest.fixture(scope="module")
-def spiral_run(tmp_path_factory):
+def spiral_run(tmp_path_factory, spiral):
     folder = tmp_path_factory.mktemp("spiral")
     return small_comparison(folder, ["opiga", "crw", "spiral"], 3, "--plugin", str(SPIRAL))
 
 
+@pytest.mark.slow
 def test_spiral_rows_in_the_comparison(spiral_run):
     trials = pd.read_parquet(spiral_run / "comparison" / "trials.parquet")
     rows = trials[trials.algorithm == "spiral"]
@@ -77,6 +79,7 @@ def test_spiral_rows_in_the_comparison(spiral_run):
     assert (rows.collected >= 0).all()
 
 
+@pytest.mark.slow
 def test_spiral_bars_in_the_comparison_figure(spiral_run):
     fig, _ = fig_comparison(load_run(spiral_run), "rn")
     ax = fig.axes[0]
@@ -85,6 +88,7 @@ def test_spiral_bars_in_the_comparison_figure(spiral_run):
     assert mcolors.to_hex(bars.patches[0].get_facecolor()) == REGISTRY["spiral"].colour
 
 
+@pytest.mark.slow
 def test_spiral_rows_in_the_report(spiral_run):
     lines = (spiral_run / "report.md").read_text().splitlines()
     start = next(k for k, line in enumerate(lines) if line.startswith("| environment | robots"))
@@ -98,6 +102,7 @@ def test_spiral_rows_in_the_report(spiral_run):
     assert claims and all("Spiral" in line for line in claims if "population 5" in line)
 
 
+@pytest.mark.slow
 def test_a_bad_plugin_is_one_error_line(tmp_path):
     broken = tmp_path / "broken.py"
     broken.write_text("raise RuntimeError('no')\n")
@@ -115,7 +120,8 @@ def test_a_bad_plugin_is_one_error_line(tmp_path):
         assert message in out.stderr
 
 
-def test_an_experiment_registered_from_outside_runs(tmp_path, monkeypatch):
+@pytest.mark.slow
+def test_an_experiment_registered_from_outside_runs(spiral, tmp_path, monkeypatch):
     """An experiment is one spec: its grid (here the spiral alone in RN), figures, claims."""
     from opiga_ti import experiments
 

@@ -12,6 +12,7 @@ from opiga_ti.render import main, n_frames, object_gone_frames, render_trial
 TINY = SimConfig(env="rn", algorithm="crw", n_robots=3, n_trials=1, duration_s=3.0, seed=0)
 
 
+@pytest.mark.slow
 def test_render_trial_writes_animated_nonblank_gif(tmp_path):
     out = render_trial(TINY, tmp_path / "sub" / "tiny.gif", fps=10, progress=False, every=5)
     assert out.exists()
@@ -53,6 +54,7 @@ def test_too_many_frames_is_refused():
         render_trial(TINY, "unused.gif", every=1, max_frames=10)
 
 
+@pytest.mark.slow
 def test_cars_and_nests_are_drawn_and_move(tmp_path):
     """The GIF of a city with cars and several nests: cars (their colour) in every frame,
     in other places in the last frame than in the first."""

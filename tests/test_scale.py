@@ -63,6 +63,7 @@ def _assert_same_contacts_and_encounters(cells, brute):
         np.testing.assert_array_equal(cells[key], brute[key], err_msg=key)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("n", [40, 300, 1200])
 def test_cell_list_encounters_equal_brute_force(n):
     side = 10.0
@@ -79,6 +80,7 @@ def test_cell_list_encounters_equal_brute_force(n):
     np.testing.assert_allclose(cells["reading"], brute["reading"], atol=1e-6)
 
 
+@pytest.mark.slow
 def test_cell_list_has_no_capacity_to_overflow():
     """A counting sort files any number of robots per cell: 200 robots crowded into
     one 0.5 m cell's neighbourhood still give the brute-force encounters."""
@@ -91,6 +93,7 @@ def test_cell_list_has_no_capacity_to_overflow():
     _assert_same_contacts_and_encounters(cells, brute)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("spatial", ["off", "on"])
 def test_an_led_range_beyond_the_sensor_reach_still_gives_encounters(spatial):
     """Robots 0.4 m apart, centre to centre: out of each other's rays (0.1 m from the
@@ -154,6 +157,7 @@ def test_binned_buildings_give_the_grid_ray_distances(env_seed):
     assert compared > 500
 
 
+@pytest.mark.slow
 def test_spatial_runs_keep_the_invariants():
     config = SimConfig(
         env="urban",
@@ -171,6 +175,7 @@ def test_spatial_runs_keep_the_invariants():
     assert_objects_conserved(result.trials)
 
 
+@pytest.mark.slow
 def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text(
@@ -212,6 +217,7 @@ def test_cuda_runs_the_per_step_schedule():  # pragma: no cover - needs a GPU
     subprocess.run([sys.executable, "-c", script], check=True, timeout=600)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["opiga", "las"])
 def test_reordering_robots_in_memory_changes_no_result(algorithm):
     config = SimConfig(
@@ -230,6 +236,7 @@ def test_reordering_robots_in_memory_changes_no_result(algorithm):
         pd.testing.assert_frame_equal(sorted_.generations, plain.generations)
 
 
+@pytest.mark.slow
 def test_numbering_objects_in_bin_order_is_invisible():
     """Spatial worlds renumber objects in bin order inside the kernels; the same layout
     with its objects listed in another order gives the same run, row for row."""
@@ -275,6 +282,7 @@ def test_homing_codes_decode_to_the_homing_grid():
     assert (codes == HOME_DIRECT).mean() > 0.2 and (codes < HOME_DIRECT).mean() > 0.05
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", ["opiga", "scaam"])
 def test_the_gpu_schedule_gives_the_cpu_schedules_results(algorithm, monkeypatch):
     """The GPU's per-step schedule (atomic count, flattened (trial, robot) ranges, sense,

@@ -54,6 +54,7 @@ def _sweep(*args):
     return run_cli(main, ["--no-progress", "--no-figures", *args])
 
 
+@pytest.mark.slow
 def test_a_small_grid_end_to_end_with_its_schema(tmp_path):
     out = tmp_path / "run"
     cfg = _config(tmp_path)
@@ -128,22 +129,17 @@ def test_a_changed_config_is_refused_unless_forced(tmp_path, capsys):
     assert _sweep("--experiment", "comparison", "--config", changed, "--out", out, "--force") == 0
 
 
+# Four chunks (two controllers x two populations): a kill can fall between them.
+KILLED = SMALL.replace('"crw", "levy", "opiga"', '"crw", "opiga"')
+
+
 @pytest.mark.slow
 def test_a_killed_sweep_resumes_to_the_same_tables(tmp_path):
-    cfg = _config(tmp_path)
-    args = [
-        sys.executable,
-        "-m",
-        "opiga_ti.sweep",
-        "--experiment",
-        "comparison",
-        "--config",
-        cfg,
-        "--no-progress",
-        "--no-figures",
-    ]
-    whole = tmp_path / "whole"
-    subprocess.run([*args, "--out", str(whole)], check=True, timeout=600, capture_output=True)
+    cfg = _config(tmp_path, KILLED)
+    flags = ["--experiment", "comparison", "--config", cfg, "--no-progress", "--no-figures"]
+    args = [sys.executable, "-m", "opiga_ti.sweep", *flags]
+    whole = tmp_path / "whole"  # uninterrupted: in this process (the kill needs its own)
+    assert run_cli(main, [*flags, "--out", str(whole)]) == 0
     cut = tmp_path / "cut"
     proc = subprocess.Popen(
         [*args, "--out", str(cut)],
@@ -158,7 +154,7 @@ def test_a_killed_sweep_resumes_to_the_same_tables(tmp_path):
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     finished = len(list(chunks.glob("*.trials.parquet")))
-    assert 2 <= finished < 6, finished  # killed mid-run, after some chunks
+    assert 2 <= finished < 4, finished  # killed mid-run, after some chunks
     assert not (cut / "comparison" / "trials.parquet").exists()
     subprocess.run([*args, "--out", str(cut)], check=True, timeout=600, capture_output=True)
     for table in ("trials", "generations"):

@@ -10,11 +10,11 @@ import pytest
 from opiga_ti.kernels import codes
 
 from opiga_ti import simulate
-from opiga_ti.controllers import REGISTRY
 from opiga_ti.environments import generate_layout
 from opiga_ti.layouts import Layout
 from opiga_ti.simulator import prepare
 
+from .conftest import CONTROLLERS
 from .helpers import body_clearance, ray_to_disc, ray_to_rectangles, small
 
 RADIUS = 0.0704
@@ -26,6 +26,7 @@ def urban_trace():
     return simulate(small(algorithm="crw", duration_s=600.0, n_trials=2, trace_every=1))
 
 
+@pytest.mark.slow
 def test_no_robot_inside_a_building_or_outside_the_arena(urban_trace):
     trace = urban_trace.trace
     layout = urban_trace.layouts[0]
@@ -37,6 +38,7 @@ def test_no_robot_inside_a_building_or_outside_the_arena(urban_trace):
         assert trace[axis].between(RADIUS, layout.side_m - RADIUS).all()
 
 
+@pytest.mark.slow
 def test_objects_taken_once_and_collections_are_drops_in_the_nest(urban_trace):
     trials = urban_trace.trials
     assert (trials["pickups"] == trials["objects_taken"]).all()
@@ -82,6 +84,7 @@ def _probe_layout():
     )
 
 
+@pytest.mark.slow
 def test_ray_distances_match_a_numpy_hand_computation():
     layout = _probe_layout()
     config = small(env="urban", n_robots=12, n_trials=3, duration_s=1.0)
@@ -135,16 +138,16 @@ def _same(a, b):
         np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy(), err_msg=col)
 
 
-@pytest.mark.parametrize("algorithm", sorted(REGISTRY))
-def test_fused_and_per_step_schedules_agree(algorithm):
+@pytest.mark.parametrize("algorithm", CONTROLLERS)
+def test_fused_and_per_step_schedules_agree(algorithm, spiral):
     config = small(algorithm=algorithm, n_robots=6, n_trials=3, duration_s=40.0)
     fused = simulate(config.replace(schedule="fused"))
     per_step = simulate(config.replace(schedule="per_step"))
     _same(fused.robots, per_step.robots)
 
 
-@pytest.mark.parametrize("algorithm", sorted(REGISTRY))
-def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm):
+@pytest.mark.parametrize("algorithm", CONTROLLERS)
+def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral):
     from opiga_ti.rng import trial_seeds
 
     config = small(algorithm=algorithm, n_robots=5, duration_s=30.0)
@@ -165,6 +168,7 @@ def test_layouts_can_be_given_and_seeds_must_match():
         simulate(small(n_trials=2, duration_s=1.0), seeds=np.arange(3, dtype=np.uint32))
 
 
+@pytest.mark.slow
 def test_results_do_not_depend_on_the_thread_count(tmp_path):
     script = (
         "import sys, json\n"
@@ -187,6 +191,7 @@ def test_results_do_not_depend_on_the_thread_count(tmp_path):
     assert outs[0] == outs[1]
 
 
+@pytest.mark.slow
 @pytest.mark.skipif(not hasattr(os, "sched_setaffinity"), reason="thread affinity is Linux only")
 def test_pinned_threads_change_no_result():
     """OPIGA_PIN_THREADS=1 pins each thread Taichi starts to one core, in turn, and
@@ -221,6 +226,7 @@ def test_pinned_threads_change_no_result():
     assert bad.returncode != 0 and "OPIGA_PIN_THREADS must be 0 or 1" in bad.stderr
 
 
+@pytest.mark.slow
 def test_the_object_table_agrees_with_the_trial_counts(urban_trace):
     objects, trials = urban_trace.objects, urban_trace.trials
     per = objects.groupby("trial")
