@@ -53,11 +53,17 @@ def test_with_one_robot_collective_and_individual_runs_are_identical(env):
     assert collective.generations["generation"].max() >= 2
 
 
+# The first version's collision count (every near pass): collision terms spread, so some
+# robots are fitter than others and mates are taken.
+NEAR_PASSES = {"collision_sensing": "body", "avoid_distance_m": 0.05}
+
+
 @pytest.fixture(scope="module")
 def collective_run():
-    return simulate(_config(COLLECTIVE))
+    return simulate(_config(COLLECTIVE, robot=NEAR_PASSES))
 
 
+@pytest.mark.slow
 def test_the_generation_log_scores_the_team_mean(collective_run):
     log = collective_run.generations
     a1, a2 = 2.0, 1.0
@@ -70,7 +76,7 @@ def test_the_generation_log_scores_the_team_mean(collective_run):
     assert (np.abs(log["fitness"].to_numpy() - own) > 1e-9).any()  # not the individual score
     assert log.groupby(["trial", "generation"])["c_g"].nunique().gt(1).any()
     assert (log["mate"] >= 0).any()  # robots met fitter robots and took mates
-    individual = simulate(_config(INDIVIDUAL))
+    individual = simulate(_config(INDIVIDUAL, robot=NEAR_PASSES))
     assert not individual.generations["fitness"].equals(log["fitness"])
 
 
@@ -112,6 +118,7 @@ def test_an_individual_run_allocates_no_team_fields():
     assert ctrl_opiga.OPIGA_COLLECTIVE.writes_trial_fields
 
 
+@pytest.mark.slow
 def test_fused_and_per_step_schedules_agree_on_a_collective_run(collective_run):
     config = _config(COLLECTIVE)
     fused = simulate(config.replace(schedule="fused"))

@@ -15,7 +15,8 @@ DT = 0.032
 
 
 def _config(**robot) -> SimConfig:
-    robot = {"headings": "compass4", **robot}
+    # 1.3 cm per step: after its stop a robot still has room to drive on before the wall.
+    robot = {"headings": "compass4", "baseline_speed_mps": 0.4065, **robot}
     return SimConfig(
         env="rn", algorithm="crw", n_robots=2, n_trials=2, duration_s=4.0, seed=2,
         crw={"p_ahead": 1.0}, layout={"n_objects": 0}, robot=robot,

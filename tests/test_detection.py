@@ -58,6 +58,7 @@ def _states(result) -> np.ndarray:
     return trace["state"].to_numpy().reshape(result.trials.shape[0], -1)
 
 
+@pytest.mark.slow
 def test_an_object_that_stays_in_view_is_drawn_once():
     """A parked robot with an object 0.2 m ahead (p = 0.5) recognises it at the first
     step or never: no new draw while it stays in view."""
@@ -118,9 +119,10 @@ def _same(a, b):
 
 
 def _crowd(**robot) -> SimConfig:
+    # At 0.4065 m/s the robots of `near` stay clear of the walls for its 1.5 s.
     return SimConfig(
         env="rn", algorithm="crw", n_robots=4, n_trials=3, duration_s=20.0, seed=9,
-        robot={"headings": "compass4", **robot},
+        robot={"headings": "compass4", "baseline_speed_mps": 0.4065, **robot},
     )  # fmt: skip
 
 
@@ -138,6 +140,7 @@ def test_with_probability_one_every_model_gives_the_ideal_results():
         {"detection": "dwell", "recognition_dwell_s": 0.3, "recognition_per_sighting": 0.6},
     ],
 )
+@pytest.mark.slow
 def test_both_schedules_and_both_world_kinds_agree(robot):
     """Fused and per-step runs are identical; so are grid and spatial worlds (objects
     numbered in another order) while the robots keep clear of the walls, where the two
@@ -154,6 +157,7 @@ def test_both_schedules_and_both_world_kinds_agree(robot):
     _same(grid.robots, spatial.robots)
 
 
+@pytest.mark.slow
 def test_with_cars_both_schedules_agree():
     """Cars block the camera's line of sight: sightings come and go with them, alike in
     both schedules."""

@@ -165,6 +165,7 @@ def test_cars_need_a_city_and_fit_their_lanes():
         )
 
 
+@pytest.mark.slow
 def test_traffic_and_fitness_experiments_run_in_the_quick_preset(tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text('[sweep]\nalgorithms = ["crw"]\nenvs = ["rn"]\ntraffic_cars = [0, 10]\n'

@@ -19,6 +19,7 @@ def _off_axis_deg(trace) -> np.ndarray:
     return np.abs((deg + 45.0) % 90.0 - 45.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", CONTROLLERS)
 def test_compass_headings_take_only_the_four_values(algorithm, spiral):
     config = small(algorithm=algorithm, n_robots=10, duration_s=60.0, trace_every=1, robot=COMPASS)
@@ -69,6 +70,7 @@ def test_rarer_recognition_means_fewer_deliveries():
     assert means[0] > means[1] > means[2], means
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", CONTROLLERS)
 def test_compass_and_recognition_give_the_same_results_in_both_schedules(algorithm, spiral):
     robot = {"headings": "compass4", "detection": "per_second", "recognition_per_s": 0.2}

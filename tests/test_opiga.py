@@ -203,6 +203,7 @@ def _bits(log, gene, bits, hi):
     return encode(log[f"gene_{gene}"].to_numpy(), 0.0, hi, bits)
 
 
+@pytest.mark.slow
 def test_generations_happen_at_the_learning_time(urban_no_mutation):
     log = urban_no_mutation.generations
     times = np.sort(log["time_s"].unique())
@@ -213,6 +214,7 @@ def test_generations_happen_at_the_learning_time(urban_no_mutation):
     assert log[log["time_s"] == 600.0]["complete"].eq(False).all()
 
 
+@pytest.mark.slow
 def test_a_robot_that_met_a_fitter_robot_carries_its_bits_before_the_cut(urban_no_mutation):
     """The default reading (opiga.crossover_first = "mate"): the mate's head, own tail."""
     log = urban_no_mutation.generations.sort_values(["trial", "generation", "robot"])
@@ -256,6 +258,7 @@ def test_without_encounters_no_robot_takes_another_robots_bits():
         assert log.groupby(["trial", "robot"])[f"gene_{gene}"].nunique().eq(1).all()
 
 
+@pytest.mark.slow
 def test_generation_logs_carry_the_event_flags_raised_in_each_generation(urban_no_mutation):
     log = urban_no_mutation.generations
     ev = log["events"].to_numpy()

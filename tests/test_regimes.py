@@ -30,6 +30,7 @@ def test_the_first_versions_profile_selects_its_readings():
     assert ideal.robot.recognition_per_s == 1.0 and ideal.opiga == old.opiga
 
 
+@pytest.mark.slow
 def test_a_tiny_calibration_writes_a_profile_the_sweep_then_loads(tmp_path, capsys):
     out = tmp_path / "profile.toml"
     args = ["--trials", "3", "--check-trials", "2", "--duration", "60", "--target", "1.0"]

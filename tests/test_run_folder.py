@@ -105,6 +105,7 @@ def test_chunk_names_are_distinct_and_free_of_dots():
     assert all("." not in name for name in names)
 
 
+@pytest.mark.slow
 def test_a_chunk_that_lost_rows_stops_the_manifest_short_of_complete(tmp_path, capsys):
     config = tmp_path / "split.toml"
     config.write_text(SPLIT)
@@ -126,6 +127,7 @@ def test_a_chunk_that_lost_rows_stops_the_manifest_short_of_complete(tmp_path, c
     assert manifest["status"] == "complete" and manifest["rows"]["trials"] == 3
 
 
+@pytest.mark.slow
 def test_figures_refuse_a_run_whose_tables_do_not_match_the_manifest(split_run, tmp_path, capsys):
     _, run = split_run
     damaged = tmp_path / "damaged"

@@ -106,6 +106,7 @@ def test_a_small_grid_end_to_end_with_its_schema(tmp_path):
     pd.testing.assert_frame_equal(trials, pd.read_parquet(exp / "trials.parquet"))
 
 
+@pytest.mark.slow
 def test_fewer_trials_reproduce_the_first_trials_of_more(tmp_path):
     cfg = _config(tmp_path)
     for n in (1, 2):
@@ -117,6 +118,7 @@ def test_fewer_trials_reproduce_the_first_trials_of_more(tmp_path):
     pd.testing.assert_frame_equal(one, two)
 
 
+@pytest.mark.slow
 def test_a_changed_config_is_refused_unless_forced(tmp_path, capsys):
     out = str(tmp_path / "run")
     cfg = _config(tmp_path)

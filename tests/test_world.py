@@ -54,6 +54,7 @@ def test_objects_taken_once_and_collections_are_drops_in_the_nest(urban_trace):
     assert (dist < layout.nest_radius_m + 1e-5).all()
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env", ["rn", "urban"])
 def test_a_robot_that_picks_up_an_object_reaches_the_nest(env):
     result = simulate(small(env=env, algorithm="crw", duration_s=300.0, trace_every=5))
@@ -138,6 +139,7 @@ def _same(a, b):
         np.testing.assert_array_equal(a[col].to_numpy(), b[col].to_numpy(), err_msg=col)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", CONTROLLERS)
 def test_fused_and_per_step_schedules_agree(algorithm, spiral):
     config = small(algorithm=algorithm, n_robots=6, n_trials=3, duration_s=40.0)
