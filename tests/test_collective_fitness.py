@@ -120,7 +120,7 @@ def test_an_individual_run_allocates_no_team_fields():
 
 @pytest.mark.slow
 def test_fused_and_per_step_schedules_agree_on_a_collective_run(collective_run):
-    config = _config(COLLECTIVE)
+    config = _config(COLLECTIVE, robot=NEAR_PASSES)
     fused = simulate(config.replace(schedule="fused"))
     per_step = simulate(config.replace(schedule="per_step"))
     _same_tables(fused, collective_run)  # the CPU's auto schedule is the fused one here
@@ -131,7 +131,7 @@ def test_fused_and_per_step_schedules_agree_on_a_collective_run(collective_run):
 def test_the_spatial_worlds_schedules_agree_on_a_collective_run():
     """All-pairs sensing (fused) against the cell list (per step), where sensing and
     acting run as separate passes because on_drop writes team_c_g."""
-    config = _config(COLLECTIVE, spatial="on")
+    config = _config(COLLECTIVE, spatial="on", robot=NEAR_PASSES)
     fused = simulate(config.replace(schedule="fused"))
     cells = simulate(config.replace(schedule="per_step"))
     _same_tables(fused, cells)

@@ -50,7 +50,8 @@ def test_the_spiral_turns_left_after_legs_that_grow(spiral):
     """Alone in an empty arena from the nest, a robot's legs are L, L, 2L, 2L, ..."""
     config = SimConfig(
         algorithm="spiral", n_robots=1, n_trials=1, duration_s=14.0, trace_every=1,  # no wall yet
-        robot={"headings": "compass4", "recognition_per_sighting": 0.0},
+        robot={"headings": "compass4", "recognition_per_sighting": 0.0,
+               "baseline_speed_mps": 0.4065},
         layout={"n_objects": 1},
     )  # fmt: skip
     trace = simulate(config).trace
