@@ -200,6 +200,7 @@ def test_scaam_robots_cover_more_cells_than_crw_robots():
 
 
 # ---------------------------------------------------------------- learned state
+@pytest.mark.slow
 @pytest.mark.parametrize("algorithm", CONTROLLERS)
 def test_learned_state_carries_into_a_new_trial(algorithm, spiral):
     config = SimConfig(env="pl", algorithm=algorithm, n_robots=6, n_trials=2, duration_s=120.0)

@@ -80,6 +80,7 @@ def test_the_generation_log_scores_the_team_mean(collective_run):
     assert not individual.generations["fitness"].equals(log["fitness"])
 
 
+@pytest.mark.slow
 def test_the_kernels_team_count_and_fitness_follow_the_robots_deliveries():
     config = _config(COLLECTIVE)
     batch, controller = prepare(config)

@@ -6,6 +6,7 @@ agree."""
 import dataclasses
 
 import numpy as np
+import pytest
 
 from opiga_ti import SimConfig, simulate
 from opiga_ti.simulator import prepare
@@ -39,6 +40,7 @@ def _run(config, pos, dirv, steps):
 EAST = np.array([1.0, 0.0])
 
 
+@pytest.mark.slow
 def test_a_near_pass_beside_a_robot_is_a_collision_only_by_the_body_gap():
     """Two robots side by side 2 cm apart, driving the same way: their bodies are within
     the collision distance, but no sensor sees the other."""

@@ -79,6 +79,7 @@ def test_a_flag_given_wins_over_the_file_and_one_not_given_leaves_it(tmp_path):
     assert _run(tmp_path, text, "--seed", "7")["root_seed"] == 7
 
 
+@pytest.mark.slow
 def test_the_manifest_records_values_as_used(tmp_path):
     manifest = _run(tmp_path, "duration_s = 4.0\n")
     resolved = manifest["resolved_config"]

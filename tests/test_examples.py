@@ -34,6 +34,7 @@ def test_a_layout_file_is_an_environment_the_package_does_not_name():
     assert len(layout.objects) == len(Layout.load(LAYOUT).objects)
 
 
+@pytest.mark.slow
 def test_the_comparison_runs_on_the_layout_file(layout_run):
     trials = pd.read_parquet(layout_run / "comparison" / "trials.parquet")
     assert set(trials.env) == {"custom_layout"} and len(trials) == 2 * 2
@@ -43,6 +44,7 @@ def test_the_comparison_runs_on_the_layout_file(layout_run):
     assert manifest["layout_files"] == [str(LAYOUT.resolve())]
 
 
+@pytest.mark.slow
 def test_analyse_run_draws_its_figure(layout_run, tmp_path):
     png = tmp_path / "deliveries.png"
     script = EXAMPLES / "analyse_run.py"

@@ -179,6 +179,7 @@ def built(tmp_path_factory):
     return root, build_all(root)
 
 
+@pytest.mark.slow
 def test_build_all_writes_every_figure_and_report(built):
     root, result = built
     assert result["skipped"] == {}
@@ -205,6 +206,7 @@ def test_build_all_writes_every_figure_and_report(built):
     assert "abc1234" in report  # git revision from the manifests
 
 
+@pytest.mark.slow
 def test_report_transcribes_paper_tables(built):
     root, _ = built
     text = (root / "figures" / "tables" / "learning_time_pl.md").read_text()
@@ -323,6 +325,7 @@ def test_agreement_without_data_is_not_tested():
     assert set(a["metric"]) == {"collected", "time_to_half_s"}
 
 
+@pytest.mark.slow
 def test_partial_run_builds_and_names_missing(tmp_path, capsys):
     root = make_run(tmp_path / "run", n_trials=3)
     shutil.rmtree(root / "comparison")

@@ -52,6 +52,7 @@ def test_compass_headings_in_cell_list_worlds_with_the_per_step_schedule(algorit
     assert result.trials["collected"].sum() > 0
 
 
+@pytest.mark.slow
 def test_a_robot_that_never_recognises_never_picks_anything_up():
     for headings in ("continuous", "compass4"):
         robot = {"headings": headings, "detection": "per_second", "recognition_per_s": 0.0}

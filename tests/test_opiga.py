@@ -161,6 +161,7 @@ def test_end_of_strategy_update_clips_and_renormalises(world, start, found, want
     assert world.get("found_win")[0, 0] == 0
 
 
+@pytest.mark.slow
 def test_resampling_follows_the_pmf():
     config = SimConfig(env="rn", algorithm="opiga", n_robots=100, n_trials=40, duration_s=1.0)
     batch, _ = prepare(config)
@@ -238,6 +239,7 @@ def test_a_robot_that_met_a_fitter_robot_carries_its_bits_before_the_cut(urban_n
     assert checked > 20
 
 
+@pytest.mark.slow
 def test_chromosomes_change_over_a_trial():
     result = simulate(
         SimConfig(env="urban", algorithm="opiga", n_robots=15, n_trials=2, duration_s=300.0)

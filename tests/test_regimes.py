@@ -70,6 +70,7 @@ def test_a_calibration_fits_the_knob_of_the_configs_detection_model(tmp_path):
     assert config.robot.recognition_dwell_s == profile["value"]
 
 
+@pytest.mark.slow
 def test_the_presets_run_in_their_regimes_and_a_config_file_still_wins(tmp_path):
     cfg = tmp_path / "c.toml"
     cfg.write_text("duration_s = 3.0\n[robot]\nrecognition_per_sighting = 0.5\n")

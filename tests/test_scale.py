@@ -122,6 +122,7 @@ def test_an_led_range_beyond_the_sensor_reach_still_gives_encounters(spatial):
     np.testing.assert_array_equal(wide["reading"], near["reading"])
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("env_seed", [11, 15])
 def test_binned_buildings_give_the_grid_ray_distances(env_seed):
     layout = generate_layout("urban", env_seed)

@@ -160,6 +160,7 @@ def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral
         _same(alone.robots, batch.robots[batch.robots["trial"] == k].reset_index(drop=True))
 
 
+@pytest.mark.slow
 def test_layouts_can_be_given_and_seeds_must_match():
     from opiga_ti import ConfigError
 
