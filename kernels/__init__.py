@@ -2,11 +2,12 @@
 
 from . import codes, traffic
 from .backend import ARCHES, ArchUnavailable, current_arch, init
-from .world import SpatialCapacity, TrafficCapacity, World
+from .world import DETECTION_STATE, SpatialCapacity, TrafficCapacity, World
 
 __all__ = [
     "ARCHES",
     "ArchUnavailable",
+    "DETECTION_STATE",
     "SpatialCapacity",
     "TrafficCapacity",
     "World",

@@ -80,6 +80,9 @@ ROBOT_FIELDS = (
     FieldSpec("sight", "vec2"),
     FieldSpec("stop_timer", "i32"),  # steps left standing still after a collision onset
 )
+# The robot state the detection models and the collision stop add (bench.py reports
+# their bytes per robot).
+DETECTION_STATE = ("sight", "stop_timer")
 # Per (trial, object), reset the same way.
 OBJECT_FIELDS = (
     FieldSpec("taken_by", "i32", reset=-1, kind="object"),  # robot id or -1
@@ -230,10 +233,11 @@ class World:
         for spec in self.field_specs:
             getattr(self, spec.name).fill(spec.reset)
 
-    def nbytes(self) -> int:
-        """Bytes held by this world's fields."""
+    def nbytes(self, names=None) -> int:
+        """Bytes held by this world's fields (or by the fields `names` only)."""
         total = 0
-        for value in vars(self).values():
+        fields = vars(self) if names is None else {n: getattr(self, n) for n in names}
+        for value in fields.values():
             if isinstance(value, Field):
                 count = 1
                 for n in value.shape:

@@ -9,7 +9,8 @@ Cases (all on one machine, one run, so ratios compare):
   removes. Controller sync and Python are timed directly;
 - scaling (in the first regime): one trial of 10^4, 10^5, 10^6 robots (CRW, spread over an arena at
   the paper's density, RN and Urban), per-step schedule with cell lists:
-  robot-steps per second, bytes per robot, and the CPU time per robot-step with
+  robot-steps per second, bytes per robot (and of them, the state the detection
+  models and the collision stop add), and the CPU time per robot-step with
   the cores it kept busy (CPU time over wall time: on a shared machine the wall
   time drifts with what the host gives, the CPU time much less);
 - traffic (in the first regime): the paper-regime case with `--cars` cars per trial
@@ -87,6 +88,7 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
         "schedule": result.timing["schedule"],
         "pinned_threads": len(kernels.backend.pinned_threads()),
         "world_bytes": result.timing["world_bytes"],
+        "detection_bytes": result.timing["detection_bytes"],
         "arch": arch,
     }
 
@@ -117,7 +119,13 @@ def scaling_case(
         config = regime(config)
     runs = scaling_repeats(n, repeat)
     rec = time_case(config, arch, runs)
-    rec.update(case="scaling", bytes_per_robot=rec["world_bytes"] / n, repeats=runs, cars=cars)
+    rec.update(
+        case="scaling",
+        bytes_per_robot=rec["world_bytes"] / n,
+        detection_bytes_per_robot=rec["detection_bytes"] / n,
+        repeats=runs,
+        cars=cars,
+    )
     return rec
 
 
@@ -256,7 +264,10 @@ def main(argv=None) -> int:
             "per-step schedule"
         )
         head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
-        print(f"{head} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} {'cores':>6}")
+        print(
+            f"{head} {'of it detection':>16} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} "
+            f"{'cores':>6}"
+        )
     for n in populations:
         cases = [("rn", 0), ("urban", 0)] + (
             [("urban", args.scaling_cars)] if args.scaling_cars else []
@@ -276,7 +287,8 @@ def main(argv=None) -> int:
             name = f"{env}+{cars}c" if cars else env
             print(
                 f"{n:>9} {name:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
-                f"{rec['bytes_per_robot']:>12.0f} {1e9 / rec['robot_steps_per_s']:>14.1f} "
+                f"{rec['bytes_per_robot']:>12.0f} {rec['detection_bytes_per_robot']:>16.0f} "
+                f"{1e9 / rec['robot_steps_per_s']:>14.1f} "
                 f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}"
             )
     if args.json:

@@ -31,6 +31,11 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
         assert r["robot_steps_per_s"] > 0
         assert r["robot_steps_per_s"] == r["trials"] * r["robots"] * r["steps"] / r["seconds"]
     assert all(r["schedule"] == "per_step" and r["bytes_per_robot"] > 0 for r in scaling)
+    # Detection and collision-stop state: 12 bytes per robot slot (a vec2 and an i32).
+    for r in scaling:
+        assert r["detection_bytes"] % 12 == 0 and r["detection_bytes"] >= 12 * r["robots"]
+        assert r["detection_bytes_per_robot"] == r["detection_bytes"] / r["robots"]
+        assert r["detection_bytes_per_robot"] < r["bytes_per_robot"]
     # CPU time of all threads: positive, and no more cores busy than the machine has.
     assert all(r["cpu_ns_per_robot_step"] > 0 for r in scaling)
     assert all(0 < r["cores"] <= (os.cpu_count() or 1) + 0.25 for r in scaling)
