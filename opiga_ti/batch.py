@@ -11,6 +11,9 @@ from . import kernels
 from .config import SimConfig
 
 _WORLDS: dict = {}
+# A run may borrow a world of larger capacity (and its compiled kernels) while that world
+# holds at most this many times the robot, object and grid cells the run's own would.
+COVER_SLACK = 4
 
 
 def pow2(n: int, least: int = 1) -> int:
@@ -19,11 +22,39 @@ def pow2(n: int, least: int = 1) -> int:
     return max(least, 1 << max(0, math.ceil(math.log2(max(n, 1)))))
 
 
-def get_world(capacity: tuple) -> kernels.World:
-    """A World of this capacity, reused across runs so kernels compile once."""
-    if capacity not in _WORLDS:
-        _WORLDS[capacity] = kernels.World(*capacity)
+def get_world(capacity: tuple, need: tuple | None = None) -> kernels.World:
+    """A World for a run, reused across runs so kernels compile once.
+
+    Args:
+        capacity: the World's arguments for a world of the run's own.
+        need: (trials, robots, objects, layouts, grid cells per side) the run uses. With
+            it, a grid world already made that holds them, with the same spatial, field,
+            nest and traffic capacities and within `COVER_SLACK` of the cells of a world
+            of the run's own, serves instead (the smallest such). Kernels take the sizes
+            in use as arguments, so the results are the same in either.
+    """
+    if capacity in _WORLDS:
+        return _WORLDS[capacity]
+    if need is not None and capacity[5] is None:
+        covering = [c for c in _WORLDS if _covers(c, capacity, need)]
+        if covering:
+            return _WORLDS[min(covering, key=_cells)]
+    _WORLDS[capacity] = kernels.World(*capacity)
     return _WORLDS[capacity]
+
+
+def _cells(capacity: tuple) -> tuple[int, int, int]:
+    """Robot slots, object slots and obstacle-grid cells of a world's capacity."""
+    trials, robots, objects, layouts, grid = capacity[:5]
+    return trials * robots, trials * objects + layouts * objects, layouts * grid * grid
+
+
+def _covers(have: tuple, want: tuple, need: tuple) -> bool:
+    if have[5:] != want[5:]:  # spatial, fields, nests, traffic: the same
+        return False
+    if any(h < n for h, n in zip(have[:5], need, strict=True)):
+        return False
+    return all(h <= COVER_SLACK * w for h, w in zip(_cells(have), _cells(want), strict=True))
 
 
 class Batch:

@@ -51,8 +51,9 @@ class SimResult:
         layouts: the layouts used (one, or one per trial).
         timing: seconds in kernels and on the Python side (kernel_s, python_s,
             total_s), the CPU seconds of all the process's threads over total_s
-            (cpu_s), robot_steps, schedule, and world_bytes (the fields of the world
-            the run used).
+            (cpu_s), robot_steps, schedule, world_bytes (the fields of the world
+            the run used) and detection_bytes (its fields the detection models and
+            the collision stop add: `kernels.DETECTION_STATE`).
     """
 
     trials: pd.DataFrame
@@ -292,12 +293,13 @@ def prepare(
     if learning_time_s.shape != (config.n_trials,) or not (learning_time_s > 0).all():
         raise ConfigError("learning_time_s must give one positive value per trial")
     scene = build_scene(config, layouts)
-    cap_n = pow2(config.n_robots, 4)
+    cap_n = pow2(config.n_robots, 16)
+    n_objects = max(len(lay.objects) for lay in layouts)
     capacity = (
         # Small runs share one world (and its compiled kernels): at least 4096 robot slots.
         pow2(config.n_trials, max(1, 4096 // cap_n)),
         cap_n,
-        pow2(max(len(lay.objects) for lay in layouts), 8),
+        pow2(n_objects, 32),
         pow2(len(layouts)),
         scene.grid_capacity,
         scene.spatial_capacity(),
@@ -305,7 +307,8 @@ def prepare(
         pow2(scene.nests),
         traffic_capacity(config, layouts, scene),
     )
-    world = get_world(capacity)
+    need = (config.n_trials, config.n_robots, n_objects, len(layouts), scene.grid_n)
+    world = get_world(capacity, need)
     batch = Batch(world, config, seeds)
     batch.layout_index = layout_index
     batch.learning_time_s = learning_time_s
@@ -441,5 +444,6 @@ def simulate(
             "robot_steps": batch.n_trials * batch.n_robots * n_steps,
             "schedule": schedule,
             "world_bytes": batch.world.nbytes(),  # the fields of the world this run used
+            "detection_bytes": batch.world.nbytes(kernels.DETECTION_STATE),
         },
     )
