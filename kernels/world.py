@@ -229,9 +229,21 @@ class World:
             setattr(self, spec.name, f)
 
     def reset_fields(self) -> None:
-        """Fill every declared field with its reset value."""
-        for spec in self.field_specs:
-            getattr(self, spec.name).fill(spec.reset)
+        """Fill every declared field with its reset value, in one launch (a `fill` per
+        field would compile a kernel per field and world)."""
+        for lo in range(0, len(self.field_specs), 32):  # Taichi warns over 32 unrolled loops
+            self._kernel_reset(lo, min(lo + 32, len(self.field_specs)))
+
+    @ti.kernel
+    def _kernel_reset(self, lo: ti.template(), hi: ti.template()):
+        for k in ti.static(range(lo, hi)):
+            f = ti.static(getattr(self, self.field_specs[k].name))
+            value = ti.static(self.field_specs[k].reset)
+            for index in ti.grouped(f):
+                if ti.static(self.field_specs[k].dtype == "vec2"):
+                    f[index] = ti.Vector([value, value], ti.f32)
+                else:
+                    f[index] = value
 
     def nbytes(self, names=None) -> int:
         """Bytes held by this world's fields (or by the fields `names` only)."""

@@ -50,11 +50,19 @@ def _cells(capacity: tuple) -> tuple[int, int, int]:
 
 
 def _covers(have: tuple, want: tuple, need: tuple) -> bool:
-    if have[5:] != want[5:]:  # spatial, fields, nests, traffic: the same
-        return False
+    if have[5:8] != want[5:8] or not _covers_traffic(have[8], want[8]):
+        return False  # spatial, fields and nests the same; cars and lanes at least as many
     if any(h < n for h, n in zip(have[:5], need, strict=True)):
         return False
     return all(h <= COVER_SLACK * w for h, w in zip(_cells(have), _cells(want), strict=True))
+
+
+def _covers_traffic(have, want) -> bool:
+    """Both without cars, or `have` holds at least as many cars and lanes in as many car
+    cells (a TrafficCapacity each)."""
+    if have is None or want is None:
+        return have is want
+    return have.cars >= want.cars and have.lanes >= want.lanes and have.bins == want.bins
 
 
 class Batch:

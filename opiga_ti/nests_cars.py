@@ -35,7 +35,8 @@ def traffic_capacity(config: SimConfig, layouts, scene: Scene):
         return None
     bins = robot_cells(layouts[0].side_m, car_cell_reach_m(config, scene.spatial))[0]
     lanes = max(len(lay.lanes) for lay in layouts)
-    return kernels.TrafficCapacity(pow2(config.layout.cars), pow2(lanes), bins)
+    # At least 32 car slots, so the traffic grids' car counts share a world.
+    return kernels.TrafficCapacity(pow2(config.layout.cars, 32), pow2(lanes), bins)
 
 
 def car_start_xy(batch: Batch, layouts) -> np.ndarray:

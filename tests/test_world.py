@@ -161,19 +161,21 @@ def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral
         _same(alone.robots, batch.robots[batch.robots["trial"] == k].reset_index(drop=True))
 
 
-@pytest.mark.parametrize("algorithm", ["crw", "opiga"])
-def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(algorithm, monkeypatch):
+@pytest.mark.parametrize("algorithm, cars", [("crw", 0), ("opiga", 0), ("crw", 3)])
+def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(algorithm, cars, monkeypatch):
     from opiga_ti import batch
 
     from .result_hashes import TABLES, table_hash
 
     config = small(algorithm=algorithm, n_robots=5, n_trials=3, duration_s=30.0)
+    config = config.replace(layout=dataclasses.replace(config.layout, cars=cars))
     own = simulate(config)
     monkeypatch.setattr(batch, "_WORLDS", {})
-    more = dataclasses.replace(config.layout, n_objects=60)
+    more = dataclasses.replace(config.layout, n_objects=60, cars=40 if cars else 0)
     simulate(config.replace(n_robots=20, duration_s=0.1, regenerate_layout=True, layout=more))
     (world,) = batch._WORLDS.values()
     assert world.capacity[1:4] == (32, 64, 4)  # robots, objects, layouts: 16, 32, 1 of its own
+    assert world.capacity[8] is None or world.capacity[8].cars == 64  # 32 of its own
     borrowed = simulate(config)
     assert list(batch._WORLDS.values()) == [world]
     for name in TABLES:
