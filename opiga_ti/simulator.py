@@ -300,7 +300,8 @@ def prepare(
         pow2(config.n_trials, max(1, 4096 // cap_n)),
         cap_n,
         pow2(n_objects, 32),
-        pow2(len(layouts)),
+        # Grid worlds of up to 4 layouts of 512^2 cells (12.6 MB) share one world.
+        pow2(len(layouts), 4 if not scene.spatial and scene.grid_capacity <= 512 else 1),
         scene.grid_capacity,
         scene.spatial_capacity(),
         controller.fields(),

@@ -24,8 +24,9 @@ EVERY = [n for n in experiment_names() if n != "sensitivity"]  # sensitivity: pa
 # Every other experiment's chunks are the same kind of task (a Cell and a config, pickled);
 # the shards test below runs every experiment. Few kernels to compile per fresh worker.
 ON_CLUSTER = ["generalization", "encounters"]
-# Small, and two controllers (the scaling study's).
-GRIDS = {"scaling_populations": [15, 60], "algorithms": ["opiga", "crw"]}
+# Small, and two controllers (the scaling study's); 30 robots keep one nest (a nest per
+# 4 m^2 from 45 up), so few worlds to compile in each process.
+GRIDS = {"scaling_populations": [15, 30], "algorithms": ["opiga", "crw"]}
 SMALL = {"duration_s": 8.0, "layout": {"n_objects": 8}, "sweep": GRIDS}
 TABLES = ("trials", "generations", "trace")
 KILLED = ["generalization", "encounters"]  # a dependency between chunks, and a lone chunk

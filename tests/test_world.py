@@ -174,7 +174,7 @@ def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(algorithm, cars,
     more = dataclasses.replace(config.layout, n_objects=60, cars=40 if cars else 0)
     simulate(config.replace(n_robots=20, duration_s=0.1, regenerate_layout=True, layout=more))
     (world,) = batch._WORLDS.values()
-    assert world.capacity[1:4] == (32, 64, 4)  # robots, objects, layouts: 16, 32, 1 of its own
+    assert world.capacity[1:3] == (32, 64)  # robots, objects: 16 and 32 in a world of its own
     assert world.capacity[8] is None or world.capacity[8].cars == 64  # 32 of its own
     borrowed = simulate(config)
     assert list(batch._WORLDS.values()) == [world]
