@@ -3,6 +3,7 @@ access to the block of it a run uses (`Batch`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -12,7 +13,7 @@ from .config import SimConfig
 
 _WORLDS: dict = {}
 # A run may borrow a world of larger capacity (and its compiled kernels) while that world
-# holds at most this many times the robot, object and grid cells the run's own would.
+# holds at most this many times the cells (robot, object, grid, bin) the run's own would.
 COVER_SLACK = 4
 
 
@@ -28,33 +29,55 @@ def get_world(capacity: tuple, need: tuple | None = None) -> kernels.World:
     Args:
         capacity: the World's arguments for a world of the run's own.
         need: (trials, robots, objects, layouts, grid cells per side) the run uses. With
-            it, a grid world already made that holds them, with the same spatial, field,
-            nest and traffic capacities and within `COVER_SLACK` of the cells of a world
-            of the run's own, serves instead (the smallest such). Kernels take the sizes
-            in use as arguments, so the results are the same in either.
+            it, a world already made that holds them serves instead (the smallest such):
+            one with the same field and nest capacities, as many or more building,
+            object, robot and homing bins (spatial worlds), cars and lanes, and at most
+            `COVER_SLACK` times the cells a world of the run's own would hold. Kernels
+            take the sizes in use as arguments, so the results are the same in either.
     """
     if capacity in _WORLDS:
         return _WORLDS[capacity]
-    if need is not None and capacity[5] is None:
+    if need is not None:
         covering = [c for c in _WORLDS if _covers(c, capacity, need)]
         if covering:
-            return _WORLDS[min(covering, key=_cells)]
+            return _WORLDS[min(covering, key=lambda c: sum(_cells(c)))]
     _WORLDS[capacity] = kernels.World(*capacity)
     return _WORLDS[capacity]
 
 
-def _cells(capacity: tuple) -> tuple[int, int, int]:
-    """Robot slots, object slots and obstacle-grid cells of a world's capacity."""
-    trials, robots, objects, layouts, grid = capacity[:5]
-    return trials * robots, trials * objects + layouts * objects, layouts * grid * grid
+def _cells(capacity: tuple) -> tuple[int, ...]:
+    """Cells of each kind in a world of this capacity: robot slots, object slots,
+    obstacle-grid cells, and (spatial worlds) building-bin entries, object bins, robot
+    cells and homing cells."""
+    trials, robots, objects, layouts, grid, spatial = capacity[:6]
+    cells = (trials * robots, (trials + layouts) * objects, layouts * grid * grid)
+    if spatial is None:
+        return cells + (0, 0, 0, 0)
+    return cells + (
+        layouts * spatial.rect_bins**2 * spatial.rect_per_bin,
+        layouts * spatial.obj_bins**2,
+        trials * spatial.robot_bins**2,
+        layouts * spatial.nav**2,
+    )
 
 
 def _covers(have: tuple, want: tuple, need: tuple) -> bool:
-    if have[5:8] != want[5:8] or not _covers_traffic(have[8], want[8]):
-        return False  # spatial, fields and nests the same; cars and lanes at least as many
+    if have[6:8] != want[6:8]:  # the controller's fields and the nest capacity
+        return False
+    if not (_covers_spatial(have[5], want[5]) and _covers_traffic(have[8], want[8])):
+        return False
     if any(h < n for h, n in zip(have[:5], need, strict=True)):
         return False
-    return all(h <= COVER_SLACK * w for h, w in zip(_cells(have), _cells(want), strict=True))
+    return sum(_cells(have)) <= COVER_SLACK * sum(_cells(want))
+
+
+def _covers_spatial(have, want) -> bool:
+    """Both grid worlds, or both spatial with `have`'s every SpatialCapacity size at
+    least `want`'s."""
+    if have is None or want is None:
+        return have is want
+    sizes = zip(dataclasses.astuple(have), dataclasses.astuple(want), strict=True)
+    return all(h >= w for h, w in sizes)
 
 
 def _covers_traffic(have, want) -> bool:

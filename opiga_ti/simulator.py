@@ -186,13 +186,14 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         world.rect.from_numpy(rect)
         counts = np.zeros(world.rect_bin_n.shape, dtype=np.int32)
         items = np.zeros(world.rect_bin.shape, dtype=np.int32)
-        counts[: len(layouts)] = scene.rects.counts
-        items[: len(layouts), ..., : scene.rects.items.shape[-1]] = scene.rects.items
+        n_lay, bins, _, per_bin = scene.rects.items.shape  # a borrowed world may hold more
+        counts[:n_lay, :bins, :bins] = scene.rects.counts
+        items[:n_lay, :bins, :bins, :per_bin] = scene.rects.items
         world.rect_bin_n.from_numpy(counts)
         world.rect_bin.from_numpy(items)
         index = scene.objects
         start = np.zeros(world.obj_start.shape, dtype=np.int32)
-        start[: len(layouts)] = index.start
+        start[: len(layouts), : index.start.shape[1]] = index.start
         world.obj_start.from_numpy(start)
         order = np.tile(np.arange(cap_o), (cap_l, 1))  # kernel object k of layout l: order[l, k]
         for k, layout in enumerate(layouts):

@@ -161,13 +161,18 @@ def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral
         _same(alone.robots, batch.robots[batch.robots["trial"] == k].reset_index(drop=True))
 
 
-@pytest.mark.parametrize("algorithm, cars", [("crw", 0), ("opiga", 0), ("crw", 3)])
-def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(algorithm, cars, monkeypatch):
+@pytest.mark.parametrize(
+    "algorithm, cars, spatial", [("crw", 0, "off"), ("opiga", 0, "off"), ("crw", 3, "off"),
+                                 ("opiga", 0, "on")]
+)  # fmt: skip
+def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(
+    algorithm, cars, spatial, monkeypatch
+):
     from opiga_ti import batch
 
     from .result_hashes import TABLES, table_hash
 
-    config = small(algorithm=algorithm, n_robots=5, n_trials=3, duration_s=30.0)
+    config = small(algorithm=algorithm, n_robots=5, n_trials=3, duration_s=30.0, spatial=spatial)
     config = config.replace(layout=dataclasses.replace(config.layout, cars=cars))
     own = simulate(config)
     monkeypatch.setattr(batch, "_WORLDS", {})
