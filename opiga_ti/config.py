@@ -1,7 +1,7 @@
 """Run configuration: frozen dataclasses that reject unknown keys and bad values.
 
 Defaults are `../shared/design/model.md`'s (paper Tables 1, 5 and 6 with the
-units repaired); the README's Model section lists each with the paper's wording.
+units repaired); docs/model.md lists each with the paper's wording.
 Every length is in metres, every time in seconds, every speed in m/s.
 """
 
@@ -158,8 +158,8 @@ class ScaamConfig(Strict):
     cells_per_side: int = 20
     half_life_s: float = 60.0
     mark_interval_s: float = 1.0
-    on_cell_entry: bool = True  # also mark, and decide, on entering a new cell (README, Model)
-    prefer_ahead: bool = True  # the cell ahead wins a tie for fewest marks (README, Model)
+    on_cell_entry: bool = True  # also mark, and decide, on entering a new cell (docs/model.md)
+    prefer_ahead: bool = True  # the cell ahead wins a tie for fewest marks (docs/model.md)
 
 
 @dataclass(frozen=True)

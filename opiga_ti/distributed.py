@@ -1,6 +1,6 @@
 """Chunks as Dask tasks: a `LocalCluster` of worker processes on this machine
 (`--workers N`), or an existing cluster (`--scheduler ADDRESS`), Slurm and PBS included
-through dask-jobqueue (README). Imported only when one of them is asked for.
+through dask-jobqueue (docs/distributed.md). Imported only when one of them is asked for.
 
 Each worker process starts Taichi once, on the sweep's arch, at its first chunk
 (`_task`). A worker computes a chunk and returns its tables; the client writes every
