@@ -16,8 +16,9 @@ environments and learning times differ per trial, not per launch.
 | sensitivity    | beyond paper   | comparison grid x recognition rates, always down to the base's |
 | traffic        | future work    | 5 algorithms, Urban, 15 robots, 0 / 5 / 10 / 20 cars |
 | fitness        | future work    | OPI-GA, individual vs collective fitness x 3 envs x 5, 10, 15 |
+| model-family   | beyond paper   | comparison, generalization, encounters per reading, refitted |
 
-`scaling`, `sensitivity`, `traffic` and `fitness` are not paper experiments: they run
+`scaling`, `sensitivity`, `traffic`, `fitness`, `model-family` are not paper experiments: they run
 only when named (`--experiment scaling`). `scaling` runs each population with one nest
 and with a nest per 4 m^2 (`scaling_nests`); `traffic` and `fitness` are the paper's
 future work (section 6), and their cells differ only in settings, so they share trial
@@ -25,7 +26,9 @@ seeds (common random numbers). `sensitivity` repeats the comparison grid at
 `sensitivity_steps` values of the base config's detection knob (`regimes.KNOBS`), from
 "always" to its value (the calibrated one in the paper regime): probabilities and rates
 evenly in log from 1 down, a dwell evenly from 0 up; with the same trial seeds at every
-value (common random numbers).
+value (common random numbers). `model-family` (opiga_ti.model_family,
+docs/model-family.md) repeats the comparison, generalization and encounters grids in
+every reading of the paper's open mechanisms, each recalibrated to Table 2.
 """
 
 from __future__ import annotations
@@ -74,6 +77,20 @@ class SweepConfig(Strict):
     fitness_trials: int = 50
     sensitivity_steps: int = 5
     sensitivity_trials: int = 20
+    # The model-family study (opiga_ti.model_family, docs/model-family.md).
+    model_family_detections: tuple[str, ...] = ("per_second", "per_sighting", "dwell")
+    model_family_stops_s: tuple[float, ...] = (0.0, 1.0, 3.0)
+    model_family_factors: tuple[str, ...] = (
+        "opiga.crossover_first",
+        "opiga.energy_out",
+        "opiga.zero_collision_fitness",
+        "robot.baseline_speed_mps",
+    )
+    model_family_parents: int = 1  # stage-2 designs in at most this many stage-1 variants
+    model_family_trials: int = 20  # at most this many trials per grid cell
+    model_family_fit_trials: int = 60  # per knob value tried
+    model_family_check_trials: int = 30  # per algorithm in the screen
+    model_family_store: str = ""  # profiles shared by runs; "": runs/calibration/model-family
     memory_budget_mb: float = 1024.0
     chunk_trials: int = 0  # > 0: at most this many trials per chunk (tasks for many workers)
 
@@ -98,6 +115,9 @@ class SweepConfig(Strict):
             "traffic_trials",
             "fitness_trials",
             "sensitivity_trials",
+            "model_family_trials",
+            "model_family_fit_trials",
+            "model_family_check_trials",
         ):
             if getattr(self, name) <= 0:
                 raise ConfigError(f"sweep.{name} must be positive, got {getattr(self, name)!r}")
@@ -250,6 +270,9 @@ def preset(name: str) -> tuple[SimConfig, SweepConfig]:
             scaling_duration_s=10.0,
             traffic_trials=3,
             fitness_trials=3,
+            model_family_factors=("opiga.crossover_first", "opiga.energy_out"),
+            model_family_fit_trials=20,
+            model_family_check_trials=10,
         )
     raise ConfigError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}")
 
@@ -262,6 +285,10 @@ class Grid:
     base: SimConfig
     sweep: SweepConfig
     learning_s: dict
+    # (run folder, arch) of the sweep that builds the grid, or None (--list, a build
+    # from Python): an experiment that must compute before its cells exist (the
+    # model-family study's calibrations) does so only inside a sweep.
+    run: tuple | None = None
 
     def learning(self, env: str) -> float:
         return self.learning_s.get(env) or (
@@ -298,6 +325,7 @@ class ExperimentSpec:
         default: run when no `--experiment` is named (the paper's five).
         report: ``"module:function"`` taking the experiment's trials table and returning a
             markdown section of ``report.md`` (title included), or None.
+        report_run: the report function takes the run's `RunData` instead.
     """
 
     name: str
@@ -308,6 +336,7 @@ class ExperimentSpec:
     claims: tuple = ()
     default: bool = True
     report: str | None = None
+    report_run: bool = False
 
 
 REGISTRY: dict[str, ExperimentSpec] = {}
@@ -333,8 +362,9 @@ def all_claims() -> list:
     return [claim for spec in REGISTRY.values() for claim in spec.claims]
 
 
-def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
-    """The cells of one named experiment."""
+def build(name: str, base: SimConfig, sweep: SweepConfig, run: tuple | None = None) -> Experiment:
+    """The cells of one named experiment; `run`: (run folder, arch) of the sweep building
+    it, or None (see `Grid.run`)."""
     if name not in REGISTRY:
         raise ConfigError(f"unknown experiment {name!r}; see --list ({', '.join(REGISTRY)})")
     spec = REGISTRY[name]
@@ -342,7 +372,7 @@ def build(name: str, base: SimConfig, sweep: SweepConfig) -> Experiment:
         env: base.opiga.learning_time_s or environments.get(env).learning_time_s
         for env in sweep.envs
     }
-    cells = spec.cells(Grid(base, sweep, learning))
+    cells = spec.cells(Grid(base, sweep, learning, run))
     return Experiment(name, spec.paper, spec.description, tuple(cells))
 
 

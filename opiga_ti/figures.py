@@ -220,7 +220,8 @@ def build_all(run_dir) -> dict:
     for exp, spec in experiments.REGISTRY.items():
         if spec.report and exp in data.trials:
             try:
-                sections.append(_resolve(spec.report)(data.trials[exp]))
+                arg = data if spec.report_run else data.trials[exp]
+                sections.append(_resolve(spec.report)(arg))
             except Skip as e:
                 skipped[f"{exp} report section"] = str(e)
     agree = agreement(data.trials, experiments.all_claims(), data.generations)

@@ -130,6 +130,12 @@ def _sensitivity_cells(g: Grid) -> list[Cell]:
     ]
 
 
+def _model_family_cells(g: Grid) -> list[Cell]:
+    from .model_family import cells  # it calibrates; imported only when built
+
+    return cells(g)
+
+
 _PF = "opiga_ti.paper_figures"
 _GROWTH = "opiga_ti.figures"
 _FUTURE = "opiga_ti.future_work"
@@ -187,6 +193,12 @@ for _spec in (
         "fitness", "future work", "OPI-GA individual vs collective fitness",
         _fitness_cells, figures=(("fig_fitness.png", f"{_FUTURE}:fig_fitness"),),
         report=f"{_FUTURE}:fitness_section", default=False,
+    ),
+    ExperimentSpec(
+        "model-family", "beyond paper", "the claims in every reading of the paper, recalibrated",
+        _model_family_cells,
+        figures=(("fig_model_family.png", "opiga_ti.model_family:fig_model_family"),),
+        report="opiga_ti.model_family:report_section", report_run=True, default=False,
     ),
 ):  # fmt: skip
     register_experiment(_spec)

@@ -149,7 +149,7 @@ def run_experiment(
     others) it says `running`.
     """
     arch, trace_every = ex.arch, ex.trace_every
-    exp = build(name, base, sweep)
+    exp = build(name, base, sweep, (out_root, arch))
     out = out_root / name
     resolved = resolved_config(name, base, sweep, exp.cells, trace_every)
     fingerprint = _fingerprint(resolved)
@@ -341,7 +341,10 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
 
     plans = {
         n: plan_chunks(
-            build(n, base, sweep).cells, base, sweep.memory_budget_mb, sweep.chunk_trials
+            build(n, base, sweep, (root, arch)).cells,
+            base,
+            sweep.memory_budget_mb,
+            sweep.chunk_trials,
         )
         for n in names
     }

@@ -1,0 +1,344 @@
+"""The model-family study (opiga_ti.model_family): its designs, the fit and the screen,
+the claims per variant and across the family, and, on one tiny study, shared seeds,
+profiles under the run folder, the default variant's verdicts equal to the agreement
+table's, a killed study resuming to identical tables without refitting, and a two-worker
+cluster giving the in-process tables."""
+
+import dataclasses
+import hashlib
+import itertools
+import json
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from opiga_ti import model_family as mf
+from opiga_ti import runs, sweep
+from opiga_ti.errors import ConfigError
+from opiga_ti.experiments import Grid, all_claims, build, preset, setting_column
+from opiga_ti.paper import AGREEMENT_COLUMNS, COMPARISON_CLAIMS, GENERALIZATION_CLAIMS, agreement
+from opiga_ti.regimes import in_regime
+
+
+def _grid(**sweep_values) -> Grid:
+    base, grid = preset("paper")
+    return Grid(in_regime(base, "paper"), dataclasses.replace(grid, **sweep_values), {})
+
+
+def test_the_two_level_designs_are_balanced_and_start_at_the_parent():
+    for k in (1, 2, 3):
+        runs_k = mf.two_level_design(k)
+        assert runs_k == list(itertools.product((False, True), repeat=k))
+    half = np.array(mf.two_level_design(4), int) * 2 - 1  # +-1 coding
+    assert half.shape == (8, 4) and (half[0] == -1).all()  # the all-low run: the parent itself
+    assert (half.sum(axis=0) == 0).all()  # every factor high in half the runs
+    assert (half.T @ half == 8 * np.eye(4)).all()  # main effects orthogonal
+    assert (half[:, 3] == half[:, 0] * half[:, 1] * half[:, 2]).all()  # D = ABC
+
+
+def test_the_paper_preset_family():
+    g = _grid()
+    stage1 = mf.stage1_variants(g)
+    assert [v.name for v in stage1] == [
+        f"{d}-stop{s}s" for d in ("per_second", "per_sighting", "dwell") for s in (0, 1, 3)
+    ]
+    default = stage1[4]
+    assert default.name == mf.variant_name(mf.base_values(g.base), mf.base_values(g.base))
+    stage2 = mf.stage2_variants(default, g)
+    assert len(stage2) == 7 and all(v.parent == default.name for v in stage2)
+    high = stage2[-1].values  # every factor high: the first version's readings
+    assert high["opiga.crossover_first"] == "own" and high["opiga.energy_out"] == "reset_resample"
+    assert high["opiga.zero_collision_fitness"] == "as_printed"
+    assert high["robot.baseline_speed_mps"] == 0.4065
+    assert mf.knob_settings("dwell", 2.5) == (
+        ("robot.recognition_per_s", 1.0),
+        ("robot.recognition_per_sighting", 1.0),
+        ("robot.recognition_dwell_s", 2.5),
+    )
+    # A fit's key names everything it depends on, and nothing the grids set.
+    assert mf.fit_key(g, stage1[0]) == mf.fit_key(_grid(model_family_trials=3), stage1[0])
+    assert mf.fit_key(g, stage1[0]) != mf.fit_key(_grid(model_family_fit_trials=7), stage1[0])
+    assert mf.fit_key(g, stage1[0]) != mf.fit_key(g, stage1[1])
+
+
+@pytest.mark.parametrize(
+    "values, words",
+    [
+        ({"model_family_detections": ("per_minute",)}, "unknown 'per_minute'"),
+        ({"model_family_stops_s": (1.0, 1.0)}, "must not repeat"),
+        ({"model_family_factors": ("opiga.mutation",)}, "model_family_factors"),
+        ({"model_family_parents": -1}, "must be >= 0"),
+    ],
+)
+def test_bad_study_settings_are_one_line_errors(values, words):
+    with pytest.raises(ConfigError, match=words) as err:
+        mf.check_sweep(_grid(**values).sweep)
+    assert "\n" not in str(err.value)
+
+
+def test_the_fit_finds_the_target_and_takes_the_nearer_end_when_it_cannot():
+    value, evaluations, bracketed = mf.fit_knob(lambda p: 9000 * p, "recognition_per_sighting", 1.9)
+    assert bracketed and value == pytest.approx(1.9 / 9000, rel=0.03)
+    assert len(evaluations) == len({v for v, _ in evaluations}) <= 12  # each value once
+    value, _, bracketed = mf.fit_knob(lambda d: 5 / (1 + d), "recognition_dwell_s", 1.9)
+    assert bracketed and value == pytest.approx(5 / 1.9 - 1, abs=0.01)
+    value, evaluations, bracketed = mf.fit_knob(lambda p: 0.5, "recognition_per_s", 1.9)
+    assert not bracketed and len(evaluations) == 2 and value == pytest.approx(1e-5)
+
+
+def test_the_algorithms_separate_when_the_anova_rejects_equal_means():
+    def screen(values):
+        rows = [dict(algorithm=a, collected=v, duration_s=600.0) for a, vs in values.items()
+                for v in vs]  # fmt: skip
+        return pd.DataFrame(rows)
+
+    apart = mf.separation(screen({"opiga": [2, 3, 2, 3], "crw": [6, 7, 6, 8]}))
+    assert apart["separates"] and apart["best"] == "crw" and apart["worst"] == "opiga"
+    assert apart["spread"] == pytest.approx(4.25) and apart["spread_lo"] > 0
+    alike = mf.separation(screen({"opiga": [2, 3, 2, 3], "crw": [3, 2, 3, 2]}))
+    assert not alike["separates"] and alike["anova_p"] > 0.5
+    assert not mf.separation(screen({"opiga": [2], "crw": [3]}))["separates"]  # p is NaN
+    profiles = {"a": {"screen": {"separates": True, "anova_p": 0.01}},
+                "b": {"screen": {"separates": True, "anova_p": 0.001}},
+                "c": {"screen": {"separates": False, "anova_p": 0.2}}}  # fmt: skip
+    variants = [mf.Variant(n, 1, ()) for n in "abc"]
+    assert [v.name for v in mf.stage2_parents(variants, profiles, 1)] == ["b"]
+    assert [v.name for v in mf.stage2_parents(variants, profiles, 5)] == ["b", "a"]
+    assert [v.name for v in mf.stage2_parents(variants, profiles, 1, "a")] == ["a"]
+    assert [v.name for v in mf.stage2_parents(variants, profiles, 1, "c")] == ["b"]
+
+
+def _family_claims():
+    """Four stage-1 variants (2 detections x 2 stops) and four claims over them."""
+    base = mf.base_values(_grid().base)
+    rows, claims = [], []
+    for detection, stop in itertools.product(("per_second", "per_sighting"), (0.0, 1.0)):
+        values = {**base, "robot.detection": detection, "robot.collision_stop_s": stop}
+        rows.append({**{setting_column(k): values[k] for k in mf.FACTORS}, "recognition": 0.1})
+        name = mf.variant_name(values, base)
+        for claim, holds in (
+            ("A", "holds" if detection == "per_second" else "inconclusive"),
+            ("B", "fails"),
+            ("C", "not tested (missing data)"),
+            ("D", "holds"),
+        ):
+            claims.append(dict(variant=name, stage=1, parent="", claim=claim, metric="collected",
+                               holds=holds))  # fmt: skip
+    return mf.run_variants(pd.DataFrame(rows), base), pd.DataFrame(claims)
+
+
+def test_the_summary_says_where_each_claim_holds_and_which_readings_decide_it():
+    variants, claims = _family_claims()
+    assert list(variants["variant"]) == [
+        "per_second-stop0s",
+        "per_second-stop1s",
+        "per_sighting-stop0s",
+        "per_sighting-stop1s",
+    ]
+    s = mf.family_summary(claims, variants, "per_sighting-stop1s").set_index("claim")
+    assert s.loc["A", "status"] == mf.HOLDS_IN_SOME and s.loc["A", "holds"] == 2
+    assert s.loc["A", "decided by"] == "detection: per_second 2/2, per_sighting 0/2"
+    assert s.loc["A", "default variant"] == "inconclusive"
+    assert s.loc["B", "status"] == mf.IN_NONE and s.loc["B", "fails"] == 4
+    assert s.loc["C", "status"] == mf.UNTESTED and s.loc["C", "tested"] == 0
+    assert s.loc["D", "status"] == mf.HOLDS_IN_ALL and s.loc["D", "decided by"] == "none"
+
+
+def test_a_build_outside_a_sweep_never_fits(tmp_path, monkeypatch):
+    monkeypatch.setattr(mf, "fit_variant", _no_refit)
+    base, grid = preset("quick")
+    grid = dataclasses.replace(grid, model_family_store=str(tmp_path))
+    with pytest.raises(ConfigError, match="calibrated when a sweep runs it") as err:
+        build("model-family", base, grid)
+    assert "\n" not in str(err.value) and not list(tmp_path.iterdir())
+
+
+# A tiny study: 2 detection models at the default stop, a one-factor stage 2, RN only,
+# OPI-GA and CRW at 5 and 15 robots, 4 s trials. Its screen is forced to separate, so it
+# has a stage 2 (the default variant's energy_out at the first version's reading).
+TINY = {
+    "duration_s": 4.0,
+    "layout": {"n_objects": 6},
+    "sweep": {
+        "algorithms": ["opiga", "crw"],
+        "envs": ["rn"],
+        "comparison_populations": [5, 15],
+        "comparison_trials": 2,
+        "generalization_population": 5,
+        "generalization_trials": 2,
+        "encounter_population": 5,
+        "encounter_trials": 3,
+        "model_family_detections": ["per_sighting", "dwell"],
+        "model_family_stops_s": [1.0],
+        "model_family_factors": ["opiga.energy_out"],
+        "model_family_fit_trials": 2,
+        "model_family_check_trials": 3,
+    },
+}
+TABLES = ("trials", "generations")
+
+
+def _config(store) -> dict:
+    return {**TINY, "sweep": {**TINY["sweep"], "model_family_store": str(store)}}
+
+
+def _study(out, store, client=None):
+    return sweep.run(["model-family"], "quick", out, client, _config(store))
+
+
+def _no_refit(*args, **kwargs):
+    raise AssertionError("a profile was fitted again")
+
+
+def _digest(run) -> dict:
+    out = {}
+    for table in TABLES:
+        df = pd.read_parquet(run / "model-family" / f"{table}.parquet")
+        h = pd.util.hash_pandas_object(df, index=False).values.tobytes()
+        out[table] = (len(df), hashlib.sha1(h).hexdigest())
+    return out
+
+
+@pytest.fixture(scope="module")
+def study(tmp_path_factory):
+    """The tiny study, run once in this process: (run folder, store, table digests)."""
+    root = tmp_path_factory.mktemp("family")
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(mf, "anova_p", lambda samples: 0.0)
+        _study(root / "run", root / "store")
+    return root / "run", root / "store", _digest(root / "run")
+
+
+@pytest.mark.slow
+def test_the_study_runs_every_variant_on_the_same_trials(study):
+    run, store, _ = study
+    trials = pd.read_parquet(run / "model-family" / "trials.parquet")
+    base = mf.base_values(sweep.configure("quick")[0])
+    variants = mf.run_variants(trials, base)
+    assert list(variants["variant"]) == [
+        "per_sighting-stop1s",
+        "dwell-stop1s",
+        "per_sighting-stop1s+energy_out=reset_resample",
+    ]
+    assert list(variants["stage"]) == [1, 1, 2]
+    # Every variant ran the same trials: the same seeds cell by cell (common random numbers).
+    keys = ["experiment", "phase", "env", "algorithm", "population", "trial"]
+    seeds = [mf._of_variant(trials, v).sort_values(keys)["seed"].to_numpy()
+             for _, v in variants.iterrows()]  # fmt: skip
+    assert (
+        all(np.array_equal(seeds[0], s) for s in seeds[1:]) and len(seeds[0]) == 2 * 2 * 2 + 8 + 3
+    )
+    # Each variant's profile lies under the run folder and in the store, and the manifest
+    # holds every variant's settings with its fitted knob.
+    profiles = sorted(p.name for p in mf.run_profiles(run).glob("*.toml"))
+    assert len(profiles) == 3 and profiles == sorted(p.name for p in store.glob("*.toml"))
+    manifest = json.loads((run / "model-family" / "manifest.json").read_text())
+    settings = {tuple(map(tuple, c["settings"])) for c in manifest["resolved_config"]["cells"]}
+    assert len(settings) == 3
+    for _, v in variants.iterrows():
+        assert (f"robot.{v['knob']}", v["value"]) in {kv for s in settings for kv in s}
+    # The figure, the report section and its tables.
+    from opiga_ti.figures import build_all
+
+    build_all(run)
+    assert (run / "figures" / "fig_model_family.png").is_file()
+    report = (run / "report.md").read_text()
+    assert "## Model family: which claims hold in which readings" in report
+    assert "Stage-2 parents: per_sighting-stop1s" in report
+    claims = pd.read_csv(run / "figures" / "tables" / "model_family_claims.csv")
+    assert len(claims) == 3 * len(all_claims()) * 2  # every claim, variant and metric
+    assert set(claims["claim"]) == {c for c, _ in all_claims()} and claims["evidence"].notna().all()
+
+
+@pytest.mark.slow
+def test_the_default_variant_gives_the_agreement_tables_verdicts(study, tmp_path):
+    run, _, _ = study
+    data = runs.load_run(run)
+    trials, generations = data.trials["model-family"], data.generations["model-family"]
+    base = mf.base_values(sweep.configure("quick")[0])
+    family = mf.variant_claims(trials, generations, base)
+    default = family[family["variant"] == mf.variant_name(base, base)]
+    # The paper's own experiments at the default variant's fitted knob, on the same trials.
+    variants = mf.run_variants(trials, base)
+    knob = float(variants.loc[variants["variant"] == mf.variant_name(base, base), "value"].iloc[0])
+    config = _config(tmp_path / "unused")
+    config["robot"] = {"recognition_per_sighting": knob}
+    names = ["comparison", "generalization"]
+    sweep.run(names, "quick", tmp_path / "paper", None, config)
+    paper = runs.load_run(tmp_path / "paper")
+    table = agreement(paper.trials, all_claims(), paper.generations)
+    grids = [c for c, _ in COMPARISON_CLAIMS + GENERALIZATION_CLAIMS]
+    ours = default[default["claim"].isin(grids)][AGREEMENT_COLUMNS].reset_index(drop=True)
+    theirs = table[table["claim"].isin(grids)].reset_index(drop=True)
+    pd.testing.assert_frame_equal(ours, theirs)
+    assert (ours["verdict"] != "not tested (missing data)").sum() >= 4  # some claims tested
+    # The encounters claim: the agreement table's code on the variant's own tables.
+    v = default[default["claim"].str.startswith("Encounters")][AGREEMENT_COLUMNS]
+    own = mf._of_variant(trials, variants.iloc[0])
+    gens = mf._of_variant(generations, variants.iloc[0])
+    direct = agreement(
+        {"encounters": own[own["experiment"] == "encounters"]},
+        all_claims(),
+        {"encounters": gens[gens["experiment"] == "encounters"]},
+    )
+    pd.testing.assert_frame_equal(
+        v.reset_index(drop=True),
+        direct[direct["claim"].str.startswith("Encounters")].reset_index(drop=True),
+    )
+
+
+class Killed(KeyboardInterrupt):
+    """A kill at a chosen file write (the write does not happen)."""
+
+
+WRITE = runs.write_atomic  # every file a sweep writes goes through it
+
+
+def _kill_at(monkeypatch, suffix: str, n: int) -> None:
+    """Kill the process (raise Killed) at the n-th write of a file named *`suffix`*."""
+    seen = []
+
+    def write(path, fn):
+        if path.name.endswith(suffix):
+            seen.append(path)
+            if len(seen) == n:
+                raise Killed(str(path))
+        WRITE(path, fn)
+
+    monkeypatch.setattr(runs, "write_atomic", write)
+
+
+@pytest.mark.slow
+def test_a_killed_study_resumes_to_identical_tables_without_refitting(study, tmp_path,
+                                                                      monkeypatch):  # fmt: skip
+    out, store = tmp_path / "cut", tmp_path / "store"
+    monkeypatch.setattr(mf, "anova_p", lambda samples: 0.0)  # as in the uninterrupted study
+    _kill_at(monkeypatch, ".toml", 3)  # while fitting: the first variant's profile written
+    with pytest.raises(Killed):
+        _study(out, store)
+    assert len(list(mf.run_profiles(out).glob("*.toml"))) == 1
+    _kill_at(monkeypatch, ".trials.parquet", 4)  # mid-study: three chunks written
+    with pytest.raises(Killed):
+        _study(out, store)
+    assert len(list((out / "model-family" / "chunks").glob("*.trials.parquet"))) == 3
+    # The same command again: no profile fitted, the uninterrupted study's tables.
+    monkeypatch.setattr(runs, "write_atomic", WRITE)
+    monkeypatch.setattr(mf, "fit_variant", _no_refit)
+    _study(out, store)
+    assert _digest(out) == study[2]
+
+
+@pytest.mark.slow
+def test_two_workers_give_the_in_process_tables(study, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    run, store, digest = study
+    cluster = distributed.LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0"
+    )
+    try:
+        with distributed.Client(cluster) as client:
+            _study(tmp_path / "dask", store, client)  # its profiles: the store's
+    finally:
+        cluster.close()
+    assert _digest(tmp_path / "dask") == digest
