@@ -17,7 +17,9 @@ from opiga_ti.config import SimConfig
 from opiga_ti.experiments import Cell, experiment_names, setting_column
 from opiga_ti.regimes import in_regime
 
-EXPERIMENTS = experiment_names()
+# Every experiment but the model-family study, whose run folder (fitted profiles beside
+# the chunks) has its own kill-and-resume test in tests/test_model_family.py.
+EXPERIMENTS = tuple(n for n in experiment_names() if n != "model-family")
 # Every experiment, small, with a memory budget so tiny that every trial is a chunk of its own.
 SPLIT = """
 duration_s = 8.0
