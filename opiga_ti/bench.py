@@ -24,7 +24,6 @@ median is reported. Scaling cases under 10^5 robots are timed more often (up to
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import json
 import platform
@@ -40,6 +39,7 @@ from .cli import (
     check_output,
     fail,
     load_plugins,
+    make_parser,
     run_cli,
 )
 from .config import SimConfig
@@ -166,12 +166,12 @@ def scaling_populations(text: str) -> list[int]:
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(prog="python -m opiga_ti.bench", description=__doc__.split("\n")[0])
+    p = make_parser("python -m opiga_ti.bench", __doc__.split("\n")[0])
     p.add_argument("--json", metavar="FILE", help="write the records as a JSON list")
     add_arch_option(p)
-    p.add_argument("--trials", type=int, default=1000)
+    p.add_argument("--trials", type=int, default=1000, help="trials of the paper-regime rows")
     p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per case")
-    p.add_argument("--repeat", type=int, default=3)
+    p.add_argument("--repeat", type=int, default=3, help="timed runs per case (the median)")
     p.add_argument("--quick", action="store_true", help="50 trials, 10 s, 1 repeat (smoke test)")
     p.add_argument(
         "--scaling",
@@ -192,11 +192,10 @@ def main(argv=None) -> int:
         "--regime",
         default="paper,ideal",
         help="regimes of the paper-regime rows, comma-separated; the breakdown and scaling "
-        "rows run in the first (default: paper,ideal)",
+        "rows run in the first",
     )
     p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
     add_plugin_option(p)
-    p.error = fail
     args = p.parse_args(argv)
     check_arch(args.arch)
     load_plugins(args.plugin)

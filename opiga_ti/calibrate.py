@@ -17,7 +17,6 @@ out-of-sample checks of the fitted model.
 
 from __future__ import annotations
 
-import argparse
 import copy
 import json
 import math
@@ -29,7 +28,7 @@ from scipy.optimize import brentq
 from tqdm import tqdm
 
 from . import __version__
-from .cli import add_arch_option, check_arch, check_output, fail, run_cli
+from .cli import add_arch_option, check_arch, check_output, fail, make_parser, run_cli
 from .config import SimConfig
 from .regimes import KNOBS, check_regime
 from .rng import string_key, trial_seeds
@@ -146,12 +145,7 @@ def variant_settings(config_path) -> dict:
 
 
 def parse_args(argv):
-    p = argparse.ArgumentParser(
-        prog="python -m opiga_ti.calibrate",
-        description=__doc__.split("\n")[0],
-        formatter_class=argparse.ArgumentDefaultsHelpFormatter,
-    )
-    p.error = fail
+    p = make_parser("python -m opiga_ti.calibrate", __doc__.split("\n")[0])
     p.add_argument("--regime", default="paper", help="paper (compass headings) or ideal")
     p.add_argument(
         "--config", metavar="FILE.toml", help="the model variant to fit (default: the defaults)"

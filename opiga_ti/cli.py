@@ -4,6 +4,7 @@ ended quietly."""
 
 from __future__ import annotations
 
+import argparse
 import os
 import sys
 from pathlib import Path
@@ -22,6 +23,32 @@ class UsageError(Exception):
 
 def fail(message: str):
     raise UsageError(message)
+
+
+class HelpWithDefaults(argparse.HelpFormatter):
+    """`--help` gives each option's default where it has one its help does not state."""
+
+    def _get_help_string(self, action):
+        text = action.help or ""
+        default = action.default
+        if default is None or default is False or default in ([], argparse.SUPPRESS):
+            return text
+        if "default" in text:
+            return text
+        return f"{text} (default: %(default)s)"
+
+
+def make_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    """A command's parser: defaults in `--help`, `--version`, and bad flags as one-line
+    errors (through `run_cli`)."""
+    from . import __version__
+
+    parser = argparse.ArgumentParser(
+        prog=prog, description=description, formatter_class=HelpWithDefaults
+    )
+    parser.add_argument("--version", action="version", version=f"opiga-ti {__version__}")
+    parser.error = fail
+    return parser
 
 
 def add_arch_option(parser) -> None:

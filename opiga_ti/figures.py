@@ -9,7 +9,6 @@ opiga_ti.paper_figures; here are the beyond-the-paper ones and the build.
 
 from __future__ import annotations
 
-import argparse
 import importlib
 import sys
 
@@ -19,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from . import environments, experiments
-from .cli import fail, run_cli
+from .cli import fail, make_parser, run_cli
 from .controllers import title
 from .environments import title as env_title
 from .paper import MissingData, agreement, sensitivity_effects
@@ -240,9 +239,7 @@ def build_all(run_dir) -> dict:
 
 def main(argv=None) -> int:
     """``python -m opiga_ti.figures RUN_DIR``: build figures and report, print a summary."""
-    p = argparse.ArgumentParser(
-        prog="python -m opiga_ti.figures", description=__doc__.split("\n")[0]
-    )
+    p = make_parser("python -m opiga_ti.figures", __doc__.split("\n")[0])
     p.add_argument("run_dir", help="a folder written by python -m opiga_ti.sweep")
 
     def error(message):

@@ -8,7 +8,6 @@ not in the trace, so they are inferred; see `object_gone_frames`.
 
 from __future__ import annotations
 
-import argparse
 import math
 import sys
 from pathlib import Path
@@ -188,10 +187,7 @@ def render_trial(
 
 
 def main(argv=None) -> int:
-    p = argparse.ArgumentParser(
-        prog="python -m opiga_ti.render", description=__doc__.split("\n")[0]
-    )
-    p.error = cli.fail  # one-line errors through run_cli, not argparse's usage dump
+    p = cli.make_parser("python -m opiga_ti.render", __doc__.split("\n")[0])
     p.add_argument("--env", default="urban", help="rn, pl, urban, or one from --layout")
     p.add_argument("--algorithm", default="opiga", help="a registered algorithm (see --plugin)")
     p.add_argument("--robots", type=int, default=10)
@@ -204,7 +200,7 @@ def main(argv=None) -> int:
     p.add_argument("--cars", type=int, default=0, help="cars driving round the blocks (Urban)")
     p.add_argument("--nests-per-side", type=int, default=1, help="an m x m grid of nests")
     p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
-    p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)} (default: paper)")
+    p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)}")
     p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
     cli.add_arch_option(p)
     cli.add_extension_options(p)

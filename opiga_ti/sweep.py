@@ -11,7 +11,6 @@ the chunks at its end, in grid order.
 
 from __future__ import annotations
 
-import argparse
 import dataclasses
 import hashlib
 import json
@@ -34,6 +33,7 @@ from .cli import (
     fail,
     load_extensions,
     load_plugins,
+    make_parser,
     run_cli,
 )
 from .config import SimConfig, merge, to_dict
@@ -230,9 +230,9 @@ def apply_config(data: dict, base: SimConfig, sweep: SweepConfig):
 
 
 def parse_args(argv):
-    p = argparse.ArgumentParser(
-        prog="python -m opiga_ti.sweep",
-        description="Run the paper's experiments (default: all of them, preset 'paper').",
+    p = make_parser(
+        "python -m opiga_ti.sweep",
+        "Run the paper's experiments (default: its five, preset 'paper'), or others named.",
     )
     p.add_argument(
         "--experiment",
