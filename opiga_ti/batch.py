@@ -40,24 +40,23 @@ def get_world(capacity: tuple, need: tuple | None = None) -> kernels.World:
     if need is not None:
         covering = [c for c in _WORLDS if _covers(c, capacity, need)]
         if covering:
-            return _WORLDS[min(covering, key=lambda c: sum(_cells(c)))]
+            return _WORLDS[min(covering, key=_cells)]
     _WORLDS[capacity] = kernels.World(*capacity)
     return _WORLDS[capacity]
 
 
-def _cells(capacity: tuple) -> tuple[int, ...]:
-    """Cells of each kind in a world of this capacity: robot slots, object slots,
-    obstacle-grid cells, and (spatial worlds) building-bin entries, object bins, robot
-    cells and homing cells."""
+def _cells(capacity: tuple) -> int:
+    """Cells in a world of this capacity: robot and object slots, obstacle-grid cells and
+    (spatial worlds) building-bin entries, object bins, robot cells and homing cells."""
     trials, robots, objects, layouts, grid, spatial = capacity[:6]
-    cells = (trials * robots, (trials + layouts) * objects, layouts * grid * grid)
+    cells = trials * robots + (trials + layouts) * objects + layouts * grid * grid
     if spatial is None:
-        return cells + (0, 0, 0, 0)
+        return cells
     return cells + (
-        layouts * spatial.rect_bins**2 * spatial.rect_per_bin,
-        layouts * spatial.obj_bins**2,
-        trials * spatial.robot_bins**2,
-        layouts * spatial.nav**2,
+        layouts * spatial.rect_bins**2 * spatial.rect_per_bin
+        + layouts * spatial.obj_bins**2
+        + trials * spatial.robot_bins**2
+        + layouts * spatial.nav**2
     )
 
 
@@ -68,7 +67,7 @@ def _covers(have: tuple, want: tuple, need: tuple) -> bool:
         return False
     if any(h < n for h, n in zip(have[:5], need, strict=True)):
         return False
-    return sum(_cells(have)) <= COVER_SLACK * sum(_cells(want))
+    return _cells(have) <= COVER_SLACK * _cells(want)
 
 
 def _covers_spatial(have, want) -> bool:
