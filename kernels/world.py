@@ -229,8 +229,8 @@ class World:
             setattr(self, spec.name, f)
 
     def reset_fields(self) -> None:
-        """Fill every declared field with its reset value, in one launch (a `fill` per
-        field would compile a kernel per field and world)."""
+        """Fill every declared field with its reset value, one launch per 32 fields (a
+        `fill` per field would compile a kernel per field and world)."""
         for lo in range(0, len(self.field_specs), 32):  # Taichi warns over 32 unrolled loops
             self._kernel_reset(lo, min(lo + 32, len(self.field_specs)))
 

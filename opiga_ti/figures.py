@@ -18,7 +18,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from . import environments, experiments
-from .cli import fail, make_parser, run_cli
+from .cli import make_parser, run_cli
 from .controllers import title
 from .environments import title as env_title
 from .paper import MissingData, agreement, sensitivity_effects
@@ -241,11 +241,6 @@ def main(argv=None) -> int:
     """``python -m opiga_ti.figures RUN_DIR``: build figures and report, print a summary."""
     p = make_parser("python -m opiga_ti.figures", __doc__.split("\n")[0])
     p.add_argument("run_dir", help="a folder written by python -m opiga_ti.sweep")
-
-    def error(message):
-        fail(message)
-
-    p.error = error
     args = p.parse_args(argv)
     result = build_all(args.run_dir)
     n_png = sum(w.endswith(".png") for w in result["written"])

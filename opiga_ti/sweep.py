@@ -267,11 +267,6 @@ def parse_args(argv):
     p.add_argument("--merge", action="store_true", help="only assemble the shards' chunks")
     p.add_argument("--no-figures", action="store_true", help="skip figures and report")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-
-    def error(message):
-        fail(message)
-
-    p.error = error
     return p.parse_args(argv)
 
 
