@@ -195,6 +195,18 @@ class SimConfig(Strict):
         super().__post_init__()
         validate(self)
 
+    @classmethod
+    def paper(cls, profile_path=None, **fields) -> SimConfig:
+        """A config in the paper regime: `SimConfig(**fields)` with the calibrated
+        profile's settings on top (the shipped ``opiga_ti/profiles/paper.toml``, or the
+        profile at `profile_path`), as ``python -m opiga_ti.sweep`` runs by default.
+
+        ``SimConfig(...)`` alone is the ideal regime (docs/regimes.md).
+        """
+        from .regimes import in_regime
+
+        return in_regime(cls(**fields), "paper", profile_path)
+
     @property
     def n_steps(self) -> int:
         return steps(self.duration_s, self.dt_s)
