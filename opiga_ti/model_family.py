@@ -21,7 +21,10 @@ OPI-GA in Table 2's cell (RN, 10 robots, 20 s learning time, the base's duration
 headings) collects the paper's 1.90 (`calibrate.TARGET`) on average over
 ``model_family_fit_trials`` trials, by Brent's method as in `opiga_ti.calibrate`, with
 the same fit seeds for every variant and knob value; its other two knobs are "always".
-A target the bracket cannot reach takes the nearer end (``bracketed = false``).
+A target the bracket cannot reach takes the nearer end (``bracketed = false``). The
+default variant (the base config's own readings) keeps the base's knob instead: in the
+paper regime the shipped profile's, fitted by `opiga_ti.calibrate` on more trials, in
+the ideal regime "always"; so the default variant is the base config itself.
 
 Where the algorithms separate: the screen runs every algorithm of ``[sweep] algorithms``
 (and OPI-GA) in Table 2's cell at the variant's fitted knob on
@@ -41,13 +44,13 @@ resumed, sharded or merged study never refits. Fits run only in a build made by
 `opiga_ti.sweep.run` (`Grid.run` set); ``--list`` and other builds read the profiles
 and refuse with one line when one is missing. The cells are each variant's comparison,
 generalization and encounters grids (opiga_ti.grids) with at most
-``model_family_trials`` trials per cell and the variant's settings (every factor and
-the three knobs) as cell settings: table columns, in the manifest, and left out of the
-trial seeds, so every variant runs the same trials (common random numbers), the
-comparison and generalization cells the very trials of those experiments. The
-encounters cells take the phase "encounters" (their own seeds), so their rows never
-share keys with the comparison grid's at the same population. Chunks then run, resume
-and go to Dask like every experiment's.
+``model_family_trials`` trials per cell (the default variant: every trial of the
+experiments' cells) and the variant's settings (every factor and the three knobs) as
+cell settings: table columns, in the manifest, and left out of the trial seeds, so every
+variant runs the same trials (common random numbers), the very trials of those
+experiments. The default variant's cells are thus the experiments' own cells, and its
+verdicts the agreement table's for the same sizes. Chunks then run, resume and go to
+Dask like every experiment's.
 
 Analysis: every claim is checked in every variant by `paper.agreement`, the code of the
 agreement table (`variant_claims`); `family_summary` says per claim in how many variants
@@ -101,7 +104,6 @@ SHORT = {
 }
 FIRST_VERSION = PROFILES / "paper-per-second.toml"  # the second level of stage 2
 DEFAULT_STORE = Path("runs") / "calibration" / "model-family"
-GRIDS = ("comparison", "generalization", "encounters")
 CALIBRATION_POPULATION = 10  # Table 2's cell: OPI-GA, RN, 10 robots, 20 s learning time
 CALIBRATION_LEARNING_S = 20.0
 FIT_XTOL = 0.01  # Brent's tolerance: on log10 of a probability or rate, in s of a dwell
@@ -367,10 +369,24 @@ def screen_algorithms(sweep) -> list[str]:
     return list(dict.fromkeys(["opiga", *sweep.algorithms]))
 
 
+def is_default(g: Grid, variant: Variant) -> bool:
+    """Whether `variant` holds the base config's own readings (the default variant)."""
+    base = base_values(g.base)
+    return variant.name == variant_name(base, base)
+
+
+def base_knob(g: Grid) -> float:
+    """The base config's value of its detection model's knob: the paper regime's
+    calibrated value (``opiga_ti/profiles/paper.toml`` or the sweep's ``--profile``), or
+    "always" in the ideal regime."""
+    return float(getattr(g.base.robot, KNOBS[g.base.robot.detection]))
+
+
 def fit_key(g: Grid, variant: Variant) -> str:
     """A hash of everything a variant's fit and screen depend on: the base config with the
     variant's settings (its knob at "always"; the keys the grids set left out), the
-    target, the trial counts, the screen's algorithms, the bracket and tolerance."""
+    target, the trial counts, the screen's algorithms, the bracket and tolerance; for the
+    default variant, the base's knob value, which it keeps instead of a fit."""
     from .calibrate import BRACKETS, TARGET
     from .sweep import GRID_SET_KEYS
 
@@ -386,6 +402,8 @@ def fit_key(g: Grid, variant: Variant) -> str:
         "bracket": BRACKETS[variant.knob],
         "xtol": FIT_XTOL,
     }
+    if is_default(g, variant):
+        inputs["kept_value"] = base_knob(g)
     text = json.dumps(inputs, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:12]
 
@@ -399,7 +417,10 @@ def _nested(settings) -> dict:
 
 
 def fit_variant(g: Grid, variant: Variant, arch: str, key: str) -> str:
-    """Fit `variant`'s knob and screen it; its profile as TOML text."""
+    """Fit `variant`'s knob and screen it; its profile as TOML text. The default variant
+    keeps the base config's knob (`base_knob`: its profile was fitted by
+    `opiga_ti.calibrate`), so its cells are the paper experiments' own; it is only
+    screened (``fitted = false``, no evaluations)."""
     from . import __version__
     from .calibrate import PAPER_STDEV, TARGET, profile_text, toml_tables
     from .runs import git_revision
@@ -411,7 +432,11 @@ def fit_variant(g: Grid, variant: Variant, arch: str, key: str) -> str:
         cell = calibration_cell(g, variant, value, "fit", "opiga", s.model_family_fit_trials)
         return simulate_cells([cell], g, arch)["collected"].mean()
 
-    value, evaluations, bracketed = fit_knob(mean_at, variant.knob, TARGET)
+    fitted = not is_default(g, variant)
+    if fitted:
+        value, evaluations, bracketed = fit_knob(mean_at, variant.knob, TARGET)
+    else:
+        value, evaluations, bracketed = base_knob(g), [], True
     n = s.model_family_check_trials
     screen = simulate_cells(
         [calibration_cell(g, variant, value, "screen", a, n) for a in screen_algorithms(s)],
@@ -439,12 +464,14 @@ def fit_variant(g: Grid, variant: Variant, arch: str, key: str) -> str:
         "parent": variant.parent or "",
         "key": key,
         "bracketed": bracketed,
+        "fitted": fitted,
     }
     settings = variant.settings + knob_settings(variant.detection, value)
     nested = _nested((("robot.headings", g.base.robot.headings), *settings))
     print(
         f"{EXPERIMENT}: {variant.name}: robot.{variant.knob} = {value:.4g}"
-        f"{'' if bracketed else ' (target not bracketed)'}, {len(evaluations)} fit runs; "
+        f"{'' if bracketed else ' (target not bracketed)'}, "
+        f"{f'{len(evaluations)} fit runs' if fitted else 'kept from the base config'}; "
         f"OPI-GA {values['achieved_mean']:.2f} on {n} fresh trials; algorithms "
         f"{'separate' if sep['separates'] else 'do not separate'} (ANOVA p "
         f"{sep['anova_p']:.3g}); {time.perf_counter() - t0:.1f} s",
@@ -509,23 +536,23 @@ def stage2_parents(stage1: list[Variant], profiles: dict, n: int, first=None) ->
 
 
 def variant_cells(g: Grid, variant: Variant, value: float) -> list[Cell]:
-    """`variant`'s comparison, generalization and encounters cells at knob `value`."""
+    """`variant`'s comparison, generalization and encounters cells at knob `value`: the
+    grids' cells with the variant's settings, at most ``model_family_trials`` trials each
+    except in the default variant, whose cells are the experiments' own (all their
+    trials), so its verdicts are the agreement table's."""
     from .grids import _comparison_cells, _encounter_cells, _generalization_cells
 
     settings = variant.settings + knob_settings(variant.detection, value)
-    cap = g.sweep.model_family_trials
-    out = []
-    for grid, make in zip(
-        GRIDS, (_comparison_cells, _generalization_cells, _encounter_cells), strict=True
-    ):
-        for cell in make(g):
-            extra = {"phase": "encounters"} if grid == "encounters" else {}
-            out.append(
-                dataclasses.replace(
-                    cell, n_trials=min(cell.n_trials, cap), settings=settings, **extra
-                )
-            )
-    return out
+    cap = None if is_default(g, variant) else g.sweep.model_family_trials
+    return [
+        dataclasses.replace(
+            cell,
+            n_trials=cell.n_trials if cap is None else min(cell.n_trials, cap),
+            settings=settings,
+        )
+        for make in (_comparison_cells, _generalization_cells, _encounter_cells)
+        for cell in make(g)
+    ]
 
 
 def plan(g: Grid) -> list[tuple[Variant, dict]]:

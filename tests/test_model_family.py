@@ -17,7 +17,13 @@ from opiga_ti import model_family as mf
 from opiga_ti import runs, sweep
 from opiga_ti.errors import ConfigError
 from opiga_ti.experiments import Grid, all_claims, build, preset, setting_column
-from opiga_ti.paper import AGREEMENT_COLUMNS, COMPARISON_CLAIMS, GENERALIZATION_CLAIMS, agreement
+from opiga_ti.paper import (
+    AGREEMENT_COLUMNS,
+    COMPARISON_CLAIMS,
+    ENCOUNTER_CLAIMS,
+    GENERALIZATION_CLAIMS,
+    agreement,
+)
 from opiga_ti.regimes import in_regime
 
 
@@ -259,33 +265,25 @@ def test_the_default_variant_gives_the_agreement_tables_verdicts(study, tmp_path
     base = mf.base_values(sweep.configure("quick")[0])
     family = mf.variant_claims(trials, generations, base)
     default = family[family["variant"] == mf.variant_name(base, base)]
-    # The paper's own experiments at the default variant's fitted knob, on the same trials.
-    variants = mf.run_variants(trials, base)
-    knob = float(variants.loc[variants["variant"] == mf.variant_name(base, base), "value"].iloc[0])
-    config = _config(tmp_path / "unused")
-    config["robot"] = {"recognition_per_sighting": knob}
-    names = ["comparison", "generalization"]
-    sweep.run(names, "quick", tmp_path / "paper", None, config)
+    # The paper's own experiments with the study's config: the agreement table's code on
+    # its own run folder gives the default variant's verdicts and evidence, claim by claim.
+    names = ["comparison", "generalization", "encounters"]
+    sweep.run(names, "quick", tmp_path / "paper", None, _config(tmp_path / "unused"))
     paper = runs.load_run(tmp_path / "paper")
     table = agreement(paper.trials, all_claims(), paper.generations)
-    grids = [c for c, _ in COMPARISON_CLAIMS + GENERALIZATION_CLAIMS]
-    ours = default[default["claim"].isin(grids)][AGREEMENT_COLUMNS].reset_index(drop=True)
-    theirs = table[table["claim"].isin(grids)].reset_index(drop=True)
+    tested = [c for c, _ in COMPARISON_CLAIMS + GENERALIZATION_CLAIMS + ENCOUNTER_CLAIMS]
+    ours = default[default["claim"].isin(tested)][AGREEMENT_COLUMNS].reset_index(drop=True)
+    theirs = table[table["claim"].isin(tested)].reset_index(drop=True)
     pd.testing.assert_frame_equal(ours, theirs)
+    assert len(ours) == 2 * len(tested)  # every claim on both metrics
     assert (ours["verdict"] != "not tested (missing data)").sum() >= 4  # some claims tested
-    # The encounters claim: the agreement table's code on the variant's own tables.
-    v = default[default["claim"].str.startswith("Encounters")][AGREEMENT_COLUMNS]
-    own = mf._of_variant(trials, variants.iloc[0])
-    gens = mf._of_variant(generations, variants.iloc[0])
-    direct = agreement(
-        {"encounters": own[own["experiment"] == "encounters"]},
-        all_claims(),
-        {"encounters": gens[gens["experiment"] == "encounters"]},
-    )
-    pd.testing.assert_frame_equal(
-        v.reset_index(drop=True),
-        direct[direct["claim"].str.startswith("Encounters")].reset_index(drop=True),
-    )
+    # The same trials: the default variant's rows are the experiments' rows.
+    own = mf._of_variant(trials, mf.run_variants(trials, base).iloc[0])
+    for name in names:
+        rows = own[own["experiment"] == name].sort_values(runs.SORT_KEYS)
+        theirs = paper.trials[name].sort_values(runs.SORT_KEYS)
+        for column in ("seed", "collected", "collisions", "encounters"):
+            assert rows[column].tolist() == theirs[column].tolist(), (name, column)
 
 
 class Killed(KeyboardInterrupt):
