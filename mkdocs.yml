@@ -1,0 +1,72 @@
+site_name: opiga-ti
+site_description: A batched Taichi simulator of OPI-GA and its baselines for multi-robot foraging
+docs_dir: docs
+
+theme:
+  name: material
+  features:
+    - navigation.sections
+    - navigation.top
+    - content.code.copy
+
+plugins:
+  - search
+  - mkdocstrings:
+      default_handler: python
+      handlers:
+        python:
+          options:
+            docstring_style: google
+            docstring_options:
+              # the code's Google-style Args give no types: they are in the signatures
+              warn_missing_types: false
+            show_signature: true
+            show_signature_annotations: true
+            separate_signature: true
+            show_source: false
+            show_root_heading: true
+            show_root_full_path: true
+            heading_level: 3
+            members_order: source
+            merge_init_into_class: true
+            filters: ["!^_"]
+
+validation:
+  nav:
+    # The "Beyond the paper" entries link to sections of results.md ("results/#..."),
+    # which MkDocs can only express as a nav link, reported as not found. The test
+    # tests/test_docs_site.py checks every nav entry itself: each is a page in docs/ or
+    # a link to a heading that exists in the built site.
+    not_found: info
+
+markdown_extensions:
+  - admonition
+  - attr_list
+  - tables
+  - toc:
+      permalink: true
+  - pymdownx.highlight
+  - pymdownx.superfences
+  - pymdownx.snippets:
+      # paths in --8<-- lines are read from the repository root (CHANGELOG.md)
+      base_path: ["."]
+      check_paths: true
+
+nav:
+  - Getting started: index.md
+  - The model: model.md
+  - Regimes and calibration: regimes.md
+  - Results: results.md
+  - Beyond the paper:
+      - The model-family study: model-family.md
+      - Sensitivity to recognition: results/#beyond-the-paper-sensitivity-to-the-recognition-probability
+      - Scaling: results/#beyond-the-paper-scaling
+      - Traffic and collective fitness: results/#beyond-the-paper-the-papers-future-work-traffic-collective-fitness
+  - Extending: extending.md
+  - Sweeps beyond one machine: distributed.md
+  - Benchmarks: benchmarks.md
+  - Outputs: outputs.md
+  - Bad inputs: bad-inputs.md
+  - Command line: cli.md
+  - API reference: api.md
+  - Changelog: changelog.md
