@@ -297,7 +297,12 @@ def assemble(out: Path, chunks: list[Chunk], trace_every: int) -> dict[str, pd.D
     """
     parts: dict[str, list] = {}
     for chunk in chunks:
-        for table, rows in planned_rows(chunk, trace_every).items():
+        planned = planned_rows(chunk, trace_every)
+        own_log = chunk_file(out, chunk.name, "generations")
+        if "generations" not in planned and own_log.is_file():
+            # A plugin controller's log (`Controller.log`): its row count is its own.
+            parts.setdefault("generations", []).append(pd.read_parquet(own_log))
+        for table, rows in planned.items():
             path = chunk_file(out, chunk.name, table)
             redo = f"delete {path.parent}/{chunk.name}.* and run the same command again"
             if not path.is_file():

@@ -160,3 +160,26 @@ def test_an_installed_package_registers_through_its_entry_point(monkeypatch):
     monkeypatch.setattr(controllers, "REGISTRY", dict(controllers.REGISTRY))
     assert "wanderer" in controllers.names()
     assert controllers.get("wanderer") is Wanderer and controllers.title("wanderer") == "Wanderer"
+
+
+@pytest.mark.slow
+def test_a_plugin_controllers_generation_log_reaches_the_run_folder(spiral, tmp_path, monkeypatch):
+    from opiga_ti import experiments
+    from opiga_ti.controllers import REGISTRY as CONTROLLERS
+
+    def log(self):
+        return pd.DataFrame({"trial": [0, 1, 1], "robot": [0, 0, 1], "generation": [1, 1, 1]})
+
+    monkeypatch.setattr(CONTROLLERS["spiral"], "log", log)
+
+    def cells(grid):
+        return [grid.cell("spiral-log", "spiral", "rn", 4, 2, duration_s=5.0)]
+
+    spec = experiments.ExperimentSpec("spiral-log", "beyond paper", "the spiral's log", cells)
+    monkeypatch.setitem(experiments.REGISTRY, "spiral-log", spec)
+    out = tmp_path / "run"
+    args = ["--experiment", "spiral-log", "--preset", "quick", "--out", str(out), "--no-progress"]
+    assert sweep.main([*args, "--no-figures"]) == 0
+    logged = load_run(out).generations["spiral-log"]
+    assert list(logged["robot"]) == [0, 0, 1] and list(logged["trial"]) == [0, 1, 1]
+    assert set(logged["algorithm"]) == {"spiral"} and logged["seed"].notna().all()
