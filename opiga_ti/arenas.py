@@ -231,5 +231,5 @@ def generate(env: str, env_seed: int, spec: LayoutSpec | None = None) -> Layout:
         objects=objects,
         cluster_of=cluster_of,
         nests=nests,
-        lanes=urban_lanes(spec, nests) if env == "urban" and spec.cars > 0 else None,
+        lanes=urban_lanes(spec, nests) if env == "urban" else None,  # cars or not
     )

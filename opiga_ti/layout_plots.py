@@ -7,14 +7,15 @@ from .errors import ConfigError
 from .layouts import Layout
 
 
-def draw_layout(layout: Layout, ax=None, title: str | None = None):
-    """Draw walls, buildings (grey), nests (discs), car lanes (dashed) and objects (dots; PL
-    coloured by cluster).
+def draw_layout(layout: Layout, ax=None, title: str | None = None, lanes: bool = False):
+    """Draw walls, buildings (grey), nests (discs), car lanes (dashed, if `lanes`) and
+    objects (dots; PL coloured by cluster).
 
     Args:
         layout: the layout to draw.
         ax: matplotlib Axes to draw into; a new ``Figure`` (no pyplot state) if None.
         title: Axes title; none if None.
+        lanes: draw the car lanes (every Urban layout has them; they matter with cars).
 
     Returns:
         The matplotlib Axes, equal aspect, axes in metres, with a legend.
@@ -32,7 +33,7 @@ def draw_layout(layout: Layout, ax=None, title: str | None = None):
     for i, xy in enumerate(layout.nests):
         label = "nest" if i == 0 else None
         ax.add_patch(Circle(xy, layout.nest_radius_m, fc="#b7dfb0", ec="#3d8b37", label=label))
-    for i, (x0, y0, x1, y1) in enumerate(layout.lanes):
+    for i, (x0, y0, x1, y1) in enumerate(layout.lanes if lanes else ()):
         label = "car lane" if i == 0 else None
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec="#7d3c98", lw=0.8,
                                ls="--", label=label))  # fmt: skip

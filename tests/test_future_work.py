@@ -165,6 +165,16 @@ def test_cars_need_a_city_and_fit_their_lanes():
         )
 
 
+def test_a_car_free_urban_layout_file_runs_with_cars():
+    city = Layout.from_json(generate("urban", 11, LayoutSpec(cars=0)).to_json())
+    assert np.array_equal(city.lanes, urban_lanes(LayoutSpec(), city.nests))
+    config = SimConfig(
+        env="urban", n_trials=1, duration_s=1.0, trace_every=10, layout=LayoutSpec(cars=3)
+    )
+    result = simulate(config, layouts=[city])
+    assert len(result.trials) == 1 and sorted(set(result.cars["car"])) == [0, 1, 2]
+
+
 @pytest.mark.slow
 def test_traffic_and_fitness_experiments_run_in_the_quick_preset(tmp_path):
     cfg = tmp_path / "s.toml"
