@@ -110,7 +110,7 @@ def _func_home_nest(w: ti.template(), lay, p):
 @ti.func
 def _func_home_direction(w: ti.template(), lay, p):
     """Unit vector a homing robot follows: straight at its nest without buildings,
-    else the layout's homing grid (opiga_ti.geometry.home_direction_grid; spatial
+    else the layout's homing grid (opiga_ti.geometry.home_grids; spatial
     worlds: its byte codes, opiga_ti.geometry.home_direction_codes)."""
     _, nest = _func_home_nest(w, lay, p)
     d = (nest - p).normalized()

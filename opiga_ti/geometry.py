@@ -43,13 +43,6 @@ def clearance_grid(layout: Layout, cell_m: float) -> np.ndarray:
     return d.astype(np.float32)
 
 
-def home_direction_grid(
-    layout: Layout, clearance: np.ndarray, cell_m: float, radius_m: float, margin_m: float = 0.05
-) -> np.ndarray:
-    """(G, G, 2) float32 unit vectors a homing robot follows (`home_grids`' first grid)."""
-    return home_grids(layout, clearance, cell_m, radius_m, margin_m)[0]
-
-
 def home_grids(
     layout: Layout, clearance: np.ndarray, cell_m: float, radius_m: float, margin_m: float = 0.05
 ) -> tuple[np.ndarray, np.ndarray]:
@@ -129,7 +122,7 @@ def home_grids(
     return out.astype(np.float32), nest_of.astype(np.int32)
 
 
-# The eight grid steps a homing path can take, as `home_direction_grid` writes them.
+# The eight grid steps a homing path can take, as `home_grids`' direction grid holds them.
 HOME_STEPS = np.array(
     [[dx, dy] for dx in (-1, 0, 1) for dy in (-1, 0, 1) if dx or dy], dtype=np.float64
 )
@@ -138,7 +131,7 @@ HOME_DIRECT = len(HOME_STEPS)  # code of a cell that points straight at the nest
 
 
 def home_direction_codes(grid: np.ndarray) -> np.ndarray:
-    """(G, G) uint8 codes of a `home_direction_grid`: k < 8 for `HOME_STEPS[k]`,
+    """(G, G) uint8 codes of a direction grid of `home_grids`: k < 8 for `HOME_STEPS[k]`,
     `HOME_DIRECT` where the cell points from its centre straight at the nest (the
     kernels recompute that vector). One byte a cell instead of eight, so the grid of a
     500 m arena stays in cache."""

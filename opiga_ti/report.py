@@ -19,8 +19,6 @@ from .experiments import all_claims
 from .paper import EQUIVALENCE_MARGIN, NOT_TESTED, PAPER_TABLES, fmt_p
 from .stats import ALPHA, METRICS, metric_values
 
-EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
-
 
 def ordered(algorithms) -> list[str]:
     """The distinct algorithms among `algorithms`, in registry order (unknown ones last)."""
