@@ -21,7 +21,7 @@ import numpy as np
 from opiga_ti.kernels.backend import ti
 from opiga_ti.kernels.codes import SEARCHING
 from opiga_ti.kernels.controller import FieldSpec, KernelController
-from opiga_ti.kernels.geometry import _func_left
+from opiga_ti.kernels.geometry import func_left
 
 from opiga_ti import ConfigError, Controller, register_controller
 from opiga_ti.values import Strict
@@ -51,7 +51,7 @@ FIELDS = (
 def _func_spiral_search(w: ti.template(), t, i, step):
     if w.spiral_left[t, i] <= 0.0:
         if step > 0:
-            w.dirv[t, i] = _func_left(w.dirv[t, i])
+            w.dirv[t, i] = func_left(w.dirv[t, i])
             w.spiral_legs[t, i] += 1
         w.spiral_left[t, i] = w.spiral_leg_m[t] * (w.spiral_legs[t, i] // 2 + 1)
 

@@ -182,13 +182,20 @@ def _func_compass_angle(u):
 
 
 @ti.func
-def _func_left(v):
+def func_left(v):
+    """Direction v (vec2) turned 90 degrees to the left (counterclockwise); public, for
+    controllers written outside the package."""
     return ti.Vector([-v[1], v[0]])
 
 
 @ti.func
-def _func_right(v):
+def func_right(v):
+    """Direction v (vec2) turned 90 degrees to the right (clockwise); public."""
     return ti.Vector([v[1], -v[0]])
+
+
+_func_left = func_left  # the names the package's own kernels use
+_func_right = func_right
 
 
 @ti.func

@@ -1,4 +1,4 @@
-"""Throughput benchmarks: `python -m opiga_ti.bench [--json FILE] [--quick]`.
+"""Throughput benchmarks: `python -m opiga_ti.bench [--out FILE.json] [--quick]`.
 
 Cases (all on one machine, one run, so ratios compare):
 - paper regime: 1000 trials x 15 robots, Urban, full physics, every controller, in each
@@ -31,10 +31,15 @@ import statistics
 import sys
 import time
 
+from tqdm import tqdm
+
 from . import __version__, controllers, kernels
 from .cli import (
+    CommaSeparated,
+    add_alias,
     add_arch_option,
     add_plugin_option,
+    add_progress_option,
     check_arch,
     check_output,
     fail,
@@ -46,7 +51,7 @@ from .config import SimConfig
 from .experiments import scaled_layout
 from .kernels import codes
 from .layouts import LayoutSpec
-from .regimes import check_regime, in_regime
+from .regimes import REGIMES, check_regime, in_regime
 from .simulator import simulate
 
 PHASES = {
@@ -165,42 +170,88 @@ def scaling_populations(text: str) -> list[int]:
     return [int(v) for v in values]
 
 
-def main(argv=None) -> int:
+def build_parser():
+    """The argument parser of `python -m opiga_ti.bench` (docs/cli.md lists its flags)."""
     p = make_parser("python -m opiga_ti.bench", __doc__.split("\n")[0])
-    p.add_argument("--json", metavar="FILE", help="write the records as a JSON list")
+    p.add_argument(
+        "--out",
+        metavar="FILE.json",
+        help="write the records as a JSON list (its folder must exist)",
+    )
+    add_alias(p, "--json", "out", metavar="FILE.json")
     add_arch_option(p)
-    p.add_argument("--trials", type=int, default=1000, help="trials of the paper-regime rows")
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds per case")
-    p.add_argument("--repeat", type=int, default=3, help="timed runs per case (the median)")
-    p.add_argument("--quick", action="store_true", help="50 trials, 10 s, 1 repeat (smoke test)")
+    p.add_argument(
+        "--trials",
+        type=int,
+        default=1000,
+        metavar="N",
+        help="trials of the paper-regime and traffic rows",
+    )
+    p.add_argument(
+        "--duration", type=float, default=60.0, metavar="S", help="simulated seconds per case"
+    )
+    p.add_argument(
+        "--repeat",
+        type=int,
+        default=3,
+        metavar="K",
+        help="timed runs per case, after a warm-up (the median)",
+    )
+    p.add_argument("--quick", action="store_true", help="50 trials, 10 s, 1 repeat (a smoke test)")
     p.add_argument(
         "--scaling",
         default="10000,100000,1000000",
-        help="populations of the scaling table (comma-separated; '' skips it)",
+        metavar="N,N,...",
+        help="robots of the scaling rows, one trial each (comma-separated; '' skips them)",
     )
-    p.add_argument("--scaling-steps", type=int, default=100, help="steps per scaling case")
     p.add_argument(
-        "--cars", type=int, default=10, help="cars per trial of the traffic rows (0: none)"
+        "--scaling-steps", type=int, default=100, metavar="N", help="steps per scaling case"
+    )
+    p.add_argument(
+        "--cars",
+        type=int,
+        default=10,
+        metavar="N",
+        help="cars per trial of the traffic rows (0: none)",
     )
     p.add_argument(
         "--scaling-cars",
         type=int,
         default=1000,
+        metavar="N",
         help="cars of the Urban scaling rows' traffic twins (0: none)",
     )
     p.add_argument(
         "--regime",
-        default="paper,ideal",
-        help="regimes of the paper-regime rows, comma-separated; the breakdown and scaling "
-        "rows run in the first",
+        default=",".join(REGIMES),
+        choices=CommaSeparated(REGIMES),
+        metavar="REGIME[,REGIME]",
+        help="regimes of the paper-regime rows, comma-separated; the traffic, breakdown and "
+        "scaling rows run in the first",
     )
-    p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
+    p.add_argument(
+        "--profile",
+        metavar="FILE.toml",
+        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
+    )
     add_plugin_option(p)
-    args = p.parse_args(argv)
+    add_progress_option(p)
+    return p
+
+
+def n_rows(regimes, populations, cars: int, scaling_cars: int) -> int:
+    """Rows (timed cases) a bench run prints: its progress bar's total."""
+    per_population = 2 + (1 if scaling_cars else 0)
+    n = len(controllers.names())
+    return n * len(regimes) + (n if cars else 0) + len(PHASES) + per_population * len(populations)
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
     check_arch(args.arch)
     load_plugins(args.plugin)
-    if args.json:
-        check_output(args.json, make_parents=False)  # before the cases, not after them
+    if args.out:
+        check_output(args.out, make_parents=False)  # before the cases, not after them
     if args.quick:
         args.trials, args.duration, args.repeat = 50, 10.0, 1
     if args.trials <= 0 or args.duration <= 0 or args.repeat <= 0:
@@ -223,77 +274,89 @@ def main(argv=None) -> int:
         f"arch {args.arch}{', threads pinned' if pinned else ''}; median of {args.repeat}"
     )
     print(f"{'case':<24} {'regime':<9} {'controller':<8} {'Mrobot-steps/s':>14} {'python %':>9}")
-    for regime in regimes:
-        for alg in controllers.names():
-            config = regime_of(paper_regime(args.duration, args.trials), regime)
-            rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
-            rec.update(case="paper regime", regime=regime)
+    rows = n_rows(regimes, populations, args.cars, args.scaling_cars)
+    bar_options = dict(desc="bench", unit="row", disable=args.no_progress, dynamic_ncols=True)
+    with tqdm(total=rows, **bar_options) as bar:
+
+        def say(text: str) -> None:
+            """One line of the tables on stdout, written above the bar."""
+            bar.write(text, file=sys.stdout)
+
+        for regime in regimes:
+            for alg in controllers.names():
+                config = regime_of(paper_regime(args.duration, args.trials), regime)
+                rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
+                rec.update(case="paper regime", regime=regime)
+                records.append(rec)
+                bar.update()
+                say(
+                    f"{rec['case']:<24} {regime:<9} {alg:<8} "
+                    f"{rec['robot_steps_per_s'] / 1e6:>14.1f} {100 * rec['python_share']:>8.1f}%"
+                )
+        if args.cars:
+            say(
+                f"\ntraffic ({regimes[0]}): the paper-regime case with {args.cars} cars per trial, "
+                "alternating with the same case without cars; medians of the pairs' ratios"
+            )
+            for alg in controllers.names():
+                rec = traffic_case(base.replace(algorithm=alg), args.cars, args.arch, args.repeat)
+                rec["regime"] = regimes[0]
+                records.append(rec)
+                bar.update()
+                say(
+                    f"{'traffic':<24} {regimes[0]:<9} {alg:<8} "
+                    f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {rec['vs_no_cars']:.2f} x without "
+                    f"cars (CPU time per robot-step {rec['cpu_vs_no_cars']:.2f} x)"
+                )
+        full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
+        say(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of wall time")
+        for phase, bit in PHASES.items():
+            rec = time_case(base, args.arch, args.repeat, ablate=bit)
+            rec.update(case=f"without {phase}", regime=regimes[0])
             records.append(rec)
-            print(
-                f"{rec['case']:<24} {regime:<9} {alg:<8} {rec['robot_steps_per_s'] / 1e6:>14.1f} "
-                f"{100 * rec['python_share']:>8.1f}%"
+            bar.update()
+            share = max(0.0, 1.0 - rec["seconds"] / full["seconds"])
+            rec["phase_share"] = share
+            say(f"  {phase:<32} {100 * share:5.1f}%")
+        say(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
+        if populations:
+            say(
+                f"\nscaling ({regimes[0]}): one trial, CRW, robots spread at the paper's density, "
+                "per-step schedule"
             )
-    if args.cars:
-        print(
-            f"\ntraffic ({regimes[0]}): the paper-regime case with {args.cars} cars per trial, "
-            "alternating with the same case without cars; medians of the pairs' ratios"
-        )
-        for alg in controllers.names():
-            rec = traffic_case(base.replace(algorithm=alg), args.cars, args.arch, args.repeat)
-            rec["regime"] = regimes[0]
-            records.append(rec)
-            print(
-                f"{'traffic':<24} {regimes[0]:<9} {alg:<8} "
-                f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {rec['vs_no_cars']:.2f} x without "
-                f"cars (CPU time per robot-step {rec['cpu_vs_no_cars']:.2f} x)"
+            head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
+            say(
+                f"{head} {'of it detection':>16} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} "
+                f"{'cores':>6}"
             )
-    full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
-    print(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of wall time")
-    for phase, bit in PHASES.items():
-        rec = time_case(base, args.arch, args.repeat, ablate=bit)
-        rec.update(case=f"without {phase}", regime=regimes[0])
-        records.append(rec)
-        share = max(0.0, 1.0 - rec["seconds"] / full["seconds"])
-        rec["phase_share"] = share
-        print(f"  {phase:<32} {100 * share:5.1f}%")
-    print(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
-    if populations:
-        print(
-            f"\nscaling ({regimes[0]}): one trial, CRW, robots spread at the paper's density, "
-            "per-step schedule"
-        )
-        head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
-        print(
-            f"{head} {'of it detection':>16} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} "
-            f"{'cores':>6}"
-        )
-    for n in populations:
-        cases = [("rn", 0), ("urban", 0)] + (
-            [("urban", args.scaling_cars)] if args.scaling_cars else []
-        )
-        for env, cars in cases:
-            rec = scaling_case(
-                n,
-                env,
-                args.arch,
-                args.scaling_steps,
-                args.repeat,
-                lambda c: regime_of(c, regimes[0]),
-                cars=cars,
+        for n in populations:
+            cases = [("rn", 0), ("urban", 0)] + (
+                [("urban", args.scaling_cars)] if args.scaling_cars else []
             )
-            rec["regime"] = regimes[0]
-            records.append(rec)
-            name = f"{env}+{cars}c" if cars else env
-            print(
-                f"{n:>9} {name:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
-                f"{rec['bytes_per_robot']:>12.0f} {rec['detection_bytes_per_robot']:>16.0f} "
-                f"{1e9 / rec['robot_steps_per_s']:>14.1f} "
-                f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}"
-            )
-    if args.json:
-        with open(args.json, "w") as fh:
+            for env, cars in cases:
+                rec = scaling_case(
+                    n,
+                    env,
+                    args.arch,
+                    args.scaling_steps,
+                    args.repeat,
+                    lambda c: regime_of(c, regimes[0]),
+                    cars=cars,
+                )
+                rec["regime"] = regimes[0]
+                records.append(rec)
+                bar.update()
+                name = f"{env}+{cars}c" if cars else env
+                say(
+                    f"{n:>9} {name:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
+                    f"{rec['bytes_per_robot']:>12.0f} {rec['detection_bytes_per_robot']:>16.0f} "
+                    f"{1e9 / rec['robot_steps_per_s']:>14.1f} "
+                    f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}"
+                )
+    if args.out:
+        with open(args.out, "w") as fh:
             json.dump(records, fh, indent=1)
-        print(f"\nwrote {args.json}")
+        print(f"\nwrote {args.out}")
     return 0
 
 

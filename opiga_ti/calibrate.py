@@ -28,9 +28,17 @@ from scipy.optimize import brentq
 from tqdm import tqdm
 
 from . import __version__
-from .cli import add_arch_option, check_arch, check_output, fail, make_parser, run_cli
+from .cli import (
+    add_arch_option,
+    add_progress_option,
+    check_arch,
+    check_output,
+    fail,
+    make_parser,
+    run_cli,
+)
 from .config import SimConfig
-from .regimes import KNOBS, check_regime
+from .regimes import KNOBS, REGIMES, check_regime
 from .rng import string_key, trial_seeds
 from .simulator import simulate
 from .sweep import git_revision
@@ -144,16 +152,34 @@ def variant_settings(config_path) -> dict:
     return data
 
 
-def parse_args(argv):
+def build_parser():
+    """The argument parser of `python -m opiga_ti.calibrate` (docs/cli.md lists its flags)."""
     p = make_parser("python -m opiga_ti.calibrate", __doc__.split("\n")[0])
-    p.add_argument("--regime", default="paper", help="paper (compass headings) or ideal")
+    p.add_argument(
+        "--regime",
+        default="paper",
+        choices=REGIMES,
+        help="headings of the fit: compass (paper) or continuous (ideal)",
+    )
     p.add_argument(
         "--config", metavar="FILE.toml", help="the model variant to fit (default: the defaults)"
     )
-    p.add_argument("--trials", type=int, default=400, help="fit trials per candidate (>= 1)")
-    p.add_argument("--check-trials", type=int, default=100, help="fresh-seed trials (>= 1)")
-    p.add_argument("--target", type=float, default=TARGET, help="mean collected to fit")
-    p.add_argument("--duration", type=float, default=600.0, help="simulated seconds per trial")
+    p.add_argument(
+        "--trials", type=int, default=400, metavar="N", help="fit trials per candidate (>= 1)"
+    )
+    p.add_argument(
+        "--check-trials", type=int, default=100, metavar="N", help="fresh-seed trials (>= 1)"
+    )
+    p.add_argument(
+        "--target",
+        type=float,
+        default=TARGET,
+        metavar="MEAN",
+        help="mean objects collected per trial to fit (Table 2)",
+    )
+    p.add_argument(
+        "--duration", type=float, default=600.0, metavar="S", help="simulated seconds per trial"
+    )
     p.add_argument(
         "--bracket",
         type=float,
@@ -163,11 +189,17 @@ def parse_args(argv):
         + "; ".join(f"{k} {lo:g} {hi:g}" for k, ((lo, hi), _) in BRACKETS.items())
         + ")",
     )
-    p.add_argument("--seed", type=int, default=0, help="root seed of the fit and check trials")
-    p.add_argument("--out", default=str(DEFAULT_OUT), help="profile to write")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--seed", type=int, default=0, metavar="S", help="root seed of the fit and check trials"
+    )
+    p.add_argument("--out", default=str(DEFAULT_OUT), metavar="FILE.toml", help="profile to write")
+    add_progress_option(p)
     add_arch_option(p)
-    return p.parse_args(argv)
+    return p
+
+
+def parse_args(argv):
+    return build_parser().parse_args(argv)
 
 
 def check_bracket(knob: str, bracket) -> tuple[float, float]:

@@ -1,6 +1,7 @@
 """Command-line plumbing shared by every command: one-line errors with exit code 2, the
-`--arch`, `--plugin` and `--layout` options, output paths checked before any work, a closed pipe
-ended quietly."""
+`--arch`, `--plugin`, `--layout` and `--no-progress` options, closed sets of values as
+`choices=`, old flag spellings kept as hidden aliases, output paths checked before any work,
+a closed pipe ended quietly."""
 
 from __future__ import annotations
 
@@ -38,25 +39,65 @@ class HelpWithDefaults(argparse.HelpFormatter):
         return f"{text} (default: %(default)s)"
 
 
+class CommaSeparated(tuple):
+    """`choices=` for a flag that takes a comma-separated list ("paper,ideal"): a value is
+    in it when every item of its list is."""
+
+    def __contains__(self, value) -> bool:
+        return isinstance(value, str) and all(
+            tuple.__contains__(self, item.strip()) for item in value.split(",")
+        )
+
+
+NOUNS = {"env": "environment"}  # a flag's name in "unknown ..." messages, where not its own
+
+
+class Parser(argparse.ArgumentParser):
+    """An ArgumentParser whose value outside `choices=` is the project's one-line error,
+    worded as the Python API words it ("unknown arch 'gpu'; choose one of cpu, cuda, vulkan"),
+    the same on every Python version."""
+
+    def _check_value(self, action, value):
+        choices = action.choices
+        if choices is None or value in choices:
+            return
+        items = value.split(",") if isinstance(choices, CommaSeparated) else [value]
+        bad = next(item.strip() for item in items if item.strip() not in tuple(choices))
+        noun = NOUNS.get(action.dest, action.dest.replace("_", " "))
+        fail(f"unknown {noun} {bad!r}; choose one of {', '.join(map(str, choices))}")
+
+
 def make_parser(prog: str, description: str) -> argparse.ArgumentParser:
     """A command's parser: defaults in `--help`, `--version`, and bad flags as one-line
     errors (through `run_cli`)."""
     from . import __version__
 
-    parser = argparse.ArgumentParser(
-        prog=prog, description=description, formatter_class=HelpWithDefaults
-    )
+    parser = Parser(prog=prog, description=description, formatter_class=HelpWithDefaults)
     parser.add_argument("--version", action="version", version=f"opiga-ti {__version__}")
     parser.error = fail
     return parser
 
 
+def add_alias(parser, old: str, dest: str, **kwargs) -> None:
+    """Keep `old`, a flag's former spelling, working as a hidden alias of the option
+    stored in `dest` (not in `--help` or docs/cli.md); `kwargs` as the option's own."""
+    parser.add_argument(old, dest=dest, help=argparse.SUPPRESS, **kwargs)
+
+
+def add_progress_option(parser) -> None:
+    """`--no-progress`: no tqdm bar (bars go to stderr)."""
+    parser.add_argument(
+        "--no-progress", action="store_true", help="no progress bar (it goes to stderr)"
+    )
+
+
 def add_arch_option(parser) -> None:
-    """`--arch`, defaulting to $OPIGA_ARCH or cpu (checked by `check_arch`)."""
+    """`--arch`, defaulting to $OPIGA_ARCH or cpu (a bad $OPIGA_ARCH: `check_arch`)."""
     parser.add_argument(
         "--arch",
         default=os.environ.get(ARCH_ENV, "cpu"),
-        help=f"{', '.join(ARCHES)} (default: ${ARCH_ENV} or cpu)",
+        choices=ARCHES,
+        help=f"Taichi backend; a missing GPU is an error (default: ${ARCH_ENV} or cpu)",
     )
 
 
@@ -106,6 +147,8 @@ def load_plugins(specs) -> list[str]:
 
 
 def check_arch(arch: str) -> str:
+    """`arch` if Taichi has such a backend; else a UsageError that names $OPIGA_ARCH when
+    the value came from it."""
     if arch not in ARCHES:
         source = f" (from ${ARCH_ENV})" if os.environ.get(ARCH_ENV) == arch else ""
         fail(f"unknown arch {arch!r}{source}; choose one of {', '.join(ARCHES)}")

@@ -1,7 +1,7 @@
 """Run configuration: frozen dataclasses that reject unknown keys and bad values.
 
-Defaults are `../shared/design/model.md`'s (paper Tables 1, 5 and 6 with the
-units repaired); docs/model.md lists each with the paper's wording.
+Defaults are the paper's Tables 1, 5 and 6 with the units repaired; docs/model.md lists
+each with the paper's wording and the reading chosen where the paper is open.
 Every length is in metres, every time in seconds, every speed in m/s.
 """
 
@@ -164,7 +164,46 @@ class ScaamConfig(Strict):
 
 @dataclass(frozen=True)
 class SimConfig(Strict):
-    """One batch of trials: environment, algorithm, population, duration, seeds."""
+    """One batch of trials: environment, algorithm, population, duration, seeds.
+
+    A frozen dataclass: unknown keys, wrongly typed or non-finite values and values out
+    of range raise `ConfigError`; `replace(**changes)` makes a changed copy. Sections
+    take an instance or a dict of their keys (`robot={"headings": "compass4"}`). The
+    defaults are the ideal regime (every object in view recognised, continuous headings);
+    `SimConfig.paper(...)` or `in_regime(config, "paper")` gives the paper regime.
+
+    Attributes:
+        env: environment name: "rn", "pl", "urban", or one registered from a layout file.
+        env_seed: seed of the generated layout, 0 .. 2**32 - 1.
+        regenerate_layout: a new layout per trial, seeded by the trial's seed.
+        algorithm: registered controller name ("opiga", "crw", "levy", "las", "scaam",
+            or a plugin's).
+        n_robots: robots per trial.
+        n_trials: trials in the batch.
+        duration_s: simulated length of each trial (s).
+        dt_s: time step (s).
+        seed: root seed of the trials' seeds, 0 .. 2**32 - 1.
+        trace_every: steps between trace frames (`SimResult.trace`); 0: no trace.
+        schedule: kernel schedule: "auto", "fused" or "per_step" (results are the same).
+        grid_cell_m: cell side of the static-obstacle clearance grid (m).
+        start: "nest": robots packed around the nest (the paper); "spread": over the arena.
+        spatial: "on": binned obstacles and cell-list neighbours; "off"; "auto": for
+            large runs.
+        reorder_every: spatial runs: steps between sorting robots into cell order (0:
+            never).
+        layout: the arena (`LayoutSpec`): side (m), objects, nests, buildings, cars.
+        robot: the robot and its sensors (`RobotConfig`): radius (m), speeds (m/s),
+            ranges (m), camera angle (deg), headings, detection model and knob.
+        crw: correlated random walk (`CrwConfig`): turn interval (s), P(ahead).
+        levy: Levy walk (`LevyConfig`): exponent mu, shortest and longest run (m).
+        opiga: OPI-GA (`OpigaConfig`): learning time (s), gene bits and ranges, rates,
+            and the readings of the paper's ambiguous lines.
+        las: learning automata search (`LasConfig`): cells per side, reward and penalty,
+            dwell and travel timeout (s).
+        scaam: SCAAM (`ScaamConfig`): cells per side, mark half-life and interval (s).
+        plugins: sections of controllers registered from outside the package (`[name]`
+            in TOML).
+    """
 
     env: str = "rn"
     env_seed: Seed = 11
@@ -198,10 +237,20 @@ class SimConfig(Strict):
     @classmethod
     def paper(cls, profile_path=None, **fields) -> SimConfig:
         """A config in the paper regime: `SimConfig(**fields)` with the calibrated
-        profile's settings on top (the shipped ``opiga_ti/profiles/paper.toml``, or the
-        profile at `profile_path`), as ``python -m opiga_ti.sweep`` runs by default.
+        profile's settings on top, as ``python -m opiga_ti.sweep`` runs by default.
 
         ``SimConfig(...)`` alone is the ideal regime (docs/regimes.md).
+
+        Args:
+            profile_path: a profile written by ``python -m opiga_ti.calibrate`` (TOML);
+                None: the shipped ``opiga_ti/profiles/paper.toml``.
+            **fields: any `SimConfig` field (`n_robots=15`, `duration_s=600.0`, ...).
+                A field the profile also sets (compass headings, the detection model
+                and its knob) takes the profile's value.
+        Returns:
+            The config in the paper regime.
+        Raises:
+            ConfigError: a bad field, or a profile that is missing or unusable.
         """
         from .regimes import in_regime
 
@@ -209,6 +258,7 @@ class SimConfig(Strict):
 
     @property
     def n_steps(self) -> int:
+        """Time steps per trial: `duration_s / dt_s`, rounded (at least 1)."""
         return steps(self.duration_s, self.dt_s)
 
     @property
@@ -237,6 +287,7 @@ class SimConfig(Strict):
         return cls.settings if cls is not None and name not in BUILT_IN_SECTIONS else None
 
     def replace(self, **changes) -> SimConfig:
+        """A copy with `changes` (field name -> value), checked like a new config."""
         return dataclasses.replace(self, **changes)
 
 

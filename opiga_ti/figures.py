@@ -16,9 +16,10 @@ import numpy as np
 import pandas as pd
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from tqdm import tqdm
 
 from . import environments, experiments
-from .cli import make_parser, run_cli
+from .cli import add_progress_option, make_parser, run_cli
 from .controllers import title
 from .environments import title as env_title
 from .paper import MissingData, agreement, sensitivity_effects
@@ -161,8 +162,12 @@ def fig_sensitivity(data: RunData):
     return fig, caption
 
 
-def build_all(run_dir) -> dict:
+def build_all(run_dir, progress: bool = False) -> dict:
     """Write every figure, table and ``report.md`` that ``run_dir`` allows.
+
+    Args:
+        run_dir: a folder written by ``python -m opiga_ti.sweep``.
+        progress: show a tqdm bar (on stderr) over the figures.
 
     Returns:
         ``{"written": [paths], "skipped": {experiment or figure: reason}, "report": path}``.
@@ -194,18 +199,18 @@ def build_all(run_dir) -> dict:
             table.to_csv(csv, index=False)
             csv.with_suffix(".md").write_text(learning_markdown(table, env) + "\n")
             written += [csv, csv.with_suffix(".md")]
-    for name, exp, fn, *args in _figure_list(data):
-        if exp not in data.trials:
-            continue
-        try:
-            fig, caption = fn(data, *args)
-        except Skip as e:
-            skipped[name] = str(e)
-            print(f"skipped {name}: {e}", file=sys.stderr)
-            continue
-        save_png(fig, out / name)
-        written.append(out / name)
-        captions.append((f"figures/{name}", caption))
+    figures = [f for f in _figure_list(data) if f[1] in data.trials]
+    with tqdm(figures, desc="figures", unit="figure", disable=not progress) as bar:
+        for name, _, fn, *args in bar:
+            try:
+                fig, caption = fn(data, *args)
+            except Skip as e:
+                skipped[name] = str(e)
+                bar.write(f"skipped {name}: {e}", file=sys.stderr)
+                continue
+            save_png(fig, out / name)
+            written.append(out / name)
+            captions.append((f"figures/{name}", caption))
     sensitivity = None
     if "sensitivity" in data.trials:
         try:
@@ -237,12 +242,20 @@ def build_all(run_dir) -> dict:
     return {"written": [str(p) for p in written], "skipped": skipped, "report": str(report)}
 
 
+def build_parser():
+    """The argument parser of `python -m opiga_ti.figures` (docs/cli.md lists its flags)."""
+    p = make_parser("python -m opiga_ti.figures", __doc__.split("\n")[0])
+    p.add_argument(
+        "run_dir", metavar="RUN_DIR", help="a folder written by python -m opiga_ti.sweep"
+    )
+    add_progress_option(p)
+    return p
+
+
 def main(argv=None) -> int:
     """``python -m opiga_ti.figures RUN_DIR``: build figures and report, print a summary."""
-    p = make_parser("python -m opiga_ti.figures", __doc__.split("\n")[0])
-    p.add_argument("run_dir", help="a folder written by python -m opiga_ti.sweep")
-    args = p.parse_args(argv)
-    result = build_all(args.run_dir)
+    args = build_parser().parse_args(argv)
+    result = build_all(args.run_dir, progress=not args.no_progress)
     n_png = sum(w.endswith(".png") for w in result["written"])
     print(f"wrote {n_png} figures and {result['report']} ({len(result['skipped'])} skipped)")
     return 0

@@ -57,6 +57,7 @@ PROFILE_KEYS = {  # key -> type, every key a profile's [profile] table must hold
 
 
 def check_regime(regime: str) -> str:
+    """`regime` if it is one of `REGIMES`; else a ConfigError naming them."""
     if regime not in REGIMES:
         raise ConfigError(f"unknown regime {regime!r}; choose one of {', '.join(REGIMES)}")
     return regime
@@ -108,5 +109,20 @@ def regime_settings(regime: str, profile_path=None) -> dict:
 
 
 def in_regime(config: SimConfig, regime: str, profile_path=None) -> SimConfig:
-    """`config` with the regime's settings."""
+    """`config` with a regime's settings on top.
+
+    Args:
+        config: any config.
+        regime: "paper": the profile's settings (compass headings, the detection model
+            and its knob fitted on Table 2); "ideal": continuous headings and every
+            detection knob at "always" (`IDEAL`).
+        profile_path: the paper regime's profile (TOML); None: the shipped
+            ``opiga_ti/profiles/paper.toml``. Only with regime "paper".
+    Returns:
+        A new `SimConfig`; a value the regime sets replaces the config's, every other
+        value stays.
+    Raises:
+        ConfigError: an unknown regime, a profile with the ideal regime, or a profile
+            that is missing or unusable.
+    """
     return merge(config, regime_settings(regime, profile_path))

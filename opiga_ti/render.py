@@ -88,7 +88,7 @@ def render_trial(
         config: what to run; n_trials and trace_every are overridden.
         out_path: GIF file to write (parent folders are created).
         fps: GIF frames per second.
-        progress: show a tqdm bar while frames are written.
+        progress: show a tqdm bar (on stderr) while frames are written.
         every: steps between frames; None: config.trace_every if set, else about FRAME_S.
         max_frames: refuse (ConfigError) a run that would need more frames than this.
         arch: Taichi backend.
@@ -104,8 +104,9 @@ def render_trial(
     need = n_frames(config.n_steps, every)
     if need > max_frames:
         raise ConfigError(
-            f"{need} frames needed, more than max frames {max_frames}; use a larger --every "
-            f"(at least {math.ceil(config.n_steps / (max_frames - 1))}) or a shorter --duration"
+            f"{need} frames needed, more than max frames {max_frames}; use a larger "
+            f"--trace-every (or --every; at least {math.ceil(config.n_steps / (max_frames - 1))})"
+            " or a shorter --duration"
         )
     config = config.replace(n_trials=1, trace_every=every)
     res = simulate(config, arch=arch)
@@ -186,24 +187,62 @@ def render_trial(
     return out_path
 
 
-def main(argv=None) -> int:
+def build_parser():
+    """The argument parser of `python -m opiga_ti.render` (docs/cli.md lists its flags)."""
     p = cli.make_parser("python -m opiga_ti.render", __doc__.split("\n")[0])
     p.add_argument("--env", default="urban", help="rn, pl, urban, or one from --layout")
     p.add_argument("--algorithm", default="opiga", help="a registered algorithm (see --plugin)")
-    p.add_argument("--robots", type=int, default=10)
-    p.add_argument("--seed", type=int, default=0)
-    p.add_argument("--env-seed", type=int, default=11)
-    p.add_argument("--duration", type=float, default=60.0, help="simulated seconds")
-    p.add_argument("--fps", type=int, default=10)
-    p.add_argument("--every", type=int, help=f"steps between frames (default: ~{FRAME_S} s)")
-    p.add_argument("--max-frames", type=int, default=600)
-    p.add_argument("--cars", type=int, default=0, help="cars driving round the blocks (Urban)")
-    p.add_argument("--nests-per-side", type=int, default=1, help="an m x m grid of nests")
-    p.add_argument("--out", help="GIF path (default runs/render/<algorithm>-<env>-<robots>.gif)")
-    p.add_argument("--regime", default="paper", help=f"{' or '.join(REGIMES)}")
-    p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
+    p.add_argument("--robots", type=int, default=10, metavar="N", help="robots in the trial")
+    p.add_argument("--seed", type=int, default=0, metavar="S", help="the trial's root seed")
+    p.add_argument(
+        "--env-seed", type=int, default=11, metavar="S", help="seed of the generated layout"
+    )
+    p.add_argument("--duration", type=float, default=60.0, metavar="S", help="simulated seconds")
+    p.add_argument("--fps", type=int, default=10, help="GIF frames per second")
+    p.add_argument(
+        "--trace-every",
+        type=int,
+        metavar="K",
+        help=f"steps between frames (default: about {FRAME_S} s of steps)",
+    )
+    cli.add_alias(p, "--every", "trace_every", type=int)
+    p.add_argument(
+        "--max-frames",
+        type=int,
+        default=600,
+        metavar="N",
+        help="refuse a run that needs more frames than this",
+    )
+    p.add_argument(
+        "--cars", type=int, default=0, metavar="N", help="cars driving round the blocks (Urban)"
+    )
+    p.add_argument(
+        "--nests-per-side", type=int, default=1, metavar="M", help="an M x M grid of nests"
+    )
+    p.add_argument(
+        "--out",
+        metavar="FILE.gif",
+        help="GIF path (default: runs/render/<algorithm>-<env>-<robots>.gif)",
+    )
+    p.add_argument(
+        "--regime",
+        default="paper",
+        choices=REGIMES,
+        help="compass headings and the calibrated detection knob, or the model as built",
+    )
+    p.add_argument(
+        "--profile",
+        metavar="FILE.toml",
+        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
+    )
     cli.add_arch_option(p)
     cli.add_extension_options(p)
+    cli.add_progress_option(p)
+    return p
+
+
+def main(argv=None) -> int:
+    p = build_parser()
     a = p.parse_args(argv)
     cli.check_arch(a.arch)
     if len(a.layout) > 1:
@@ -211,8 +250,8 @@ def main(argv=None) -> int:
     _, layout_envs = cli.load_extensions(a)
     a.env = layout_envs[0] if layout_envs else a.env
     check_regime(a.regime)
-    if a.every is not None and a.every <= 0:
-        cli.fail(f"--every must be positive, got {a.every}")  # 0 would mean "derive it"
+    if a.trace_every is not None and a.trace_every <= 0:
+        cli.fail(f"--trace-every must be positive, got {a.trace_every}")  # 0: "derive it"
     config = SimConfig(
         env=a.env,
         algorithm=a.algorithm,
@@ -225,7 +264,15 @@ def main(argv=None) -> int:
     )
     config = in_regime(config, a.regime, a.profile)
     out = cli.check_output(a.out or f"runs/render/{a.algorithm}-{a.env}-{a.robots}.gif")
-    path = render_trial(config, out, fps=a.fps, every=a.every, max_frames=a.max_frames, arch=a.arch)
+    path = render_trial(
+        config,
+        out,
+        fps=a.fps,
+        progress=not a.no_progress,
+        every=a.trace_every,
+        max_frames=a.max_frames,
+        arch=a.arch,
+    )
     print(f"wrote {path}")
     return 0
 

@@ -34,26 +34,41 @@ PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this populati
 PROGRESS_EVERY = 1024  # steps between progress callbacks
 
 
-@dataclass
+@dataclass(repr=False)
 class SimResult:
-    """What a batch of trials produced.
+    """What a batch of trials produced: long-format tables, one row per trial, robot,
+    generation, frame or object, each carrying its `trial` index (docs/outputs.md gives
+    every column with its unit). Lengths are in metres, times in seconds, steps of
+    `config.dt_s` seconds.
 
     Attributes:
-        trials: one row per trial (collected, collisions, encounters, ...).
-        robots: one row per (trial, robot).
-        generations: OPI-GA per-robot, per-generation log, else None.
-        trace: trial, robot, step, x, y, heading, state every `trace_every` steps, else None.
-        cars: with cars and a trace, trial, car, step, x, y (m), lane at the trace's
-            frames, else None.
-        objects: one row per (trial, object): x, y (m), picked_step, dropped_step (-1: never),
-            picked_by (robot id, -1).
-        end_state: the controller's learned state per trial (for a follow-on run).
-        layouts: the layouts used (one, or one per trial).
+        trials: n_trials rows: the trial's seed, labels and outcomes (objects collected,
+            collisions, encounters, time to half the objects in s, ...).
+        robots: n_trials x n_robots rows, one per (trial, robot): objects collected and
+            picked up, collisions, encounters, whether carrying at the end, end x, y (m).
+        generations: OPI-GA only, one row per robot at each generation boundary and at
+            the trial's end: time_s, decoded genes, fitness, c_g, e_g, strategy PMF,
+            energy, x, y (m); None for the other controllers.
+        trace: with `config.trace_every` > 0, n_trials x n_robots x frames rows: trial,
+            robot, step, x, y (m), heading (rad), state, every `trace_every` steps and at
+            the last; else None.
+        objects: n_trials x objects rows, one per (trial, object): x, y (m), picked_step,
+            dropped_step (-1: never), picked_by (robot id, -1), dropped_nest.
+        end_state: the controller's learned state per trial, arrays with a leading
+            n_trials axis (to start a follow-on run from, `simulate(initial_state=...)`);
+            empty for memoryless controllers.
+        layouts: the `Layout`s used: one shared by every trial, or one per trial.
         timing: seconds in kernels and on the Python side (kernel_s, python_s,
             total_s), the CPU seconds of all the process's threads over total_s
             (cpu_s), robot_steps, schedule, world_bytes (the fields of the world
             the run used) and detection_bytes (its fields the detection models and
             the collision stop add: `kernels.DETECTION_STATE`).
+        cars: with cars and a trace, n_trials x cars x frames rows: trial, car, step,
+            x, y (m), lane at the trace's frames; else None.
+        config: the `SimConfig` the trials ran with (None if not known).
+
+    `repr()` is a one-line summary (the config's env, algorithm, robots, trials and
+    duration, and each table's rows), not the tables.
     """
 
     trials: pd.DataFrame
@@ -65,6 +80,22 @@ class SimResult:
     layouts: list
     timing: dict = field(default_factory=dict)
     cars: pd.DataFrame | None = None
+    config: SimConfig | None = None
+
+    def __repr__(self) -> str:
+        c = self.config
+        head = (
+            f"env={c.env!r}, algorithm={c.algorithm!r}, robots={c.n_robots}, "
+            f"trials={c.n_trials}, duration_s={c.duration_s:g}; "
+            if c is not None
+            else ""
+        )
+        tables = ("trials", "robots", "generations", "trace", "objects", "cars")
+        rows = ", ".join(
+            f"{name} {'-' if getattr(self, name) is None else len(getattr(self, name))}"
+            for name in tables
+        )
+        return f"SimResult({head}rows: {rows})"
 
 
 def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, controller) -> None:
@@ -337,23 +368,33 @@ def simulate(
 ) -> SimResult:
     """Run `config.n_trials` trials of one configuration, batched in one world.
 
+    Every trial runs `config.n_robots` robots for `config.duration_s` seconds in steps of
+    `config.dt_s` seconds; a trial's result depends only on its seed (not on the batch,
+    the thread count or the schedule).
+
     Args:
-        config: what to run.
-        seeds: (n_trials,) uint32 trial seeds; default `trial_seeds(config.seed, (), n)`.
-        initial_state: the controller's learned state per trial (from a previous
-            run's `end_state`), or None for a fresh start.
-        arch: Taichi backend ("cpu", "cuda", "vulkan").
+        config: what to run (`SimConfig`; `SimConfig.paper(...)` for the paper regime).
+        seeds: (n_trials,) integer trial seeds in 0 .. 2**32 - 1; default
+            `trial_seeds(config.seed, (), n_trials)`.
+        initial_state: the controller's learned state per trial (a previous run's
+            `SimResult.end_state`: arrays with a leading n_trials axis), or None for a
+            fresh start.
+        arch: Taichi backend ("cpu", "cuda", "vulkan"); one per process.
         threads: CPU threads (None: all).
-        progress: optional callable(robot_steps_done), called after each kernel segment
-            (at least every PROGRESS_EVERY steps).
-        layouts: explicit layouts instead of generated ones.
-        layout_index: (n_trials,) the layout of each trial (default: the only one, or
-            one per trial).
-        learning_time_s: (n_trials,) OPI-GA generation duration per trial (default:
+        progress: optional callable(robot_steps_done: int), called after each kernel
+            segment (at least every PROGRESS_EVERY steps) with the robot-steps it ran.
+        layouts: explicit `Layout`s instead of generated ones.
+        layout_index: (n_trials,) int, the index into `layouts` of each trial's layout
+            (default: the only one, or one per trial).
+        learning_time_s: (n_trials,) OPI-GA generation duration (s) per trial (default:
             `config.learning_time`).
-        ablate: benchmark only: `kernels.codes.ABLATE_*` bits that skip physics phases.
+        ablate: benchmark only: `kernels.codes.ABLATE_*` bits that skip physics phases
+            (results are then not the model's).
     Returns:
-        A SimResult.
+        A `SimResult`: its tables (trials, robots, generations, trace, objects, cars),
+        the controllers' end state, the layouts and the timing.
+    Raises:
+        ConfigError: a seed, initial state, layout or arch that cannot be used.
     """
     batch, controller = prepare(
         config,
@@ -438,6 +479,7 @@ def simulate(
         end_state=controller.export_state(batch),
         layouts=layouts,
         cars=car_table(car_frames, batch) if car_frames else None,
+        config=config,
         timing={
             "kernel_s": kernel_s,
             "python_s": total_s - kernel_s,

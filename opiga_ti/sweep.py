@@ -28,6 +28,7 @@ from .chunks import assemble, load_start_state, plan_chunks, run_chunk, write_ch
 from .cli import (
     add_arch_option,
     add_extension_options,
+    add_progress_option,
     check_arch,
     check_output,
     fail,
@@ -229,7 +230,8 @@ def apply_config(data: dict, base: SimConfig, sweep: SweepConfig):
     return merge(base, data), merge(sweep, sweep_part, prefix="sweep.")
 
 
-def parse_args(argv):
+def build_parser():
+    """The argument parser of `python -m opiga_ti.sweep` (docs/cli.md lists its flags)."""
     p = make_parser(
         "python -m opiga_ti.sweep",
         "Run the paper's experiments (default: its five, preset 'paper'), or others named.",
@@ -240,34 +242,72 @@ def parse_args(argv):
         metavar="NAME",
         help="run this experiment (repeatable; default: the paper's five); see --list",
     )
-    p.add_argument("--preset", default="paper", help=f"grid sizes: {', '.join(PRESETS)}")
+    p.add_argument(
+        "--preset",
+        default="paper",
+        choices=PRESETS,
+        help="grid sizes: the paper's, or 2-3 short trials per cell",
+    )
     p.add_argument(
         "--regime",
-        help=f"{' or '.join(REGIMES)} (default: paper for the paper preset, ideal for quick)",
+        choices=REGIMES,
+        help="compass headings and the calibrated detection knob, or the model as built "
+        "(default: paper for the paper preset, ideal for quick)",
     )
-    p.add_argument("--profile", metavar="FILE.toml", help="paper-regime profile (default: shipped)")
-    p.add_argument("--trials", type=int, help="trials per grid cell, for every experiment")
-    p.add_argument("--seed", type=int, help="root seed (default: the config file's, else 0)")
-    p.add_argument("--out", help="output folder (default runs/<preset>)")
-    p.add_argument("--config", metavar="FILE.toml", help="override any config field")
+    p.add_argument(
+        "--profile",
+        metavar="FILE.toml",
+        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
+    )
+    p.add_argument(
+        "--trials", type=int, metavar="N", help="trials per grid cell, for every experiment"
+    )
+    p.add_argument(
+        "--seed",
+        type=int,
+        metavar="S",
+        help="root seed, 0 .. 2^32 - 1 (default: the config file's, else 0)",
+    )
+    p.add_argument("--out", metavar="DIR", help="output folder (default: runs/<preset>)")
+    p.add_argument(
+        "--config", metavar="FILE.toml", help="override any config field and the [sweep] grids"
+    )
     add_arch_option(p)
     add_extension_options(p)
-    p.add_argument("--list", action="store_true", help="list the experiments and exit")
-    p.add_argument("--force", action="store_true", help="replace results of another config")
+    p.add_argument(
+        "--list",
+        action="store_true",
+        help="list the experiments, their cells and trials (as --config and --trials set "
+        "them) and exit",
+    )
+    p.add_argument(
+        "--force", action="store_true", help="replace results of another config in --out"
+    )
     p.add_argument(
         "--trace-every",
         type=int,
         default=0,
         metavar="K",
-        help="also write trace.parquet, every K steps",
+        help="also write trace.parquet, every K steps (0: no trace)",
     )
-    p.add_argument("--workers", type=int, help="run chunks on a Dask cluster of N processes here")
-    p.add_argument("--scheduler", metavar="ADDRESS", help="run chunks on this Dask scheduler")
-    p.add_argument("--shard", metavar="I/N", help="run only every N-th chunk, from the I-th")
-    p.add_argument("--merge", action="store_true", help="only assemble the shards' chunks")
+    p.add_argument(
+        "--workers",
+        type=int,
+        metavar="N",
+        help="run the chunks on a Dask cluster of N worker processes on this machine",
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS", help="run the chunks on this Dask scheduler")
+    p.add_argument(
+        "--shard", metavar="I/N", help="run only every N-th chunk, from the I-th (a job array)"
+    )
+    p.add_argument("--merge", action="store_true", help="only assemble the chunks the shards wrote")
     p.add_argument("--no-figures", action="store_true", help="skip figures and report")
-    p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    return p.parse_args(argv)
+    add_progress_option(p)
+    return p
+
+
+def parse_args(argv):
+    return build_parser().parse_args(argv)
 
 
 def configure(preset_name="paper", regime=None, profile=None, config=None, seed=None,
@@ -306,7 +346,13 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
             path or a dict of overrides (`{"duration_s": 60, "sweep": {...}}`).
         out: run folder; None writes nothing (a temporary folder, removed at the end).
         client: a `distributed.Client`: chunks run as Dask tasks on its cluster.
+        arch: Taichi backend ("cpu", "cuda", "vulkan").
+        trace_every: steps between trace frames (0: no trace.parquet).
         shard: (I, N): only every N-th chunk, from the I-th; `merge`: only assemble.
+        force: replace results of a different configuration in `out`.
+        progress: show a tqdm bar (on stderr) over the robot-steps of every chunk, and one
+            over the figures if `figures`.
+        figures: also write the figures and ``report.md`` (as ``python -m opiga_ti.figures``).
         plugins, layouts: plugin specs and layout files (as `--plugin`, `--layout`).
     Returns:
         experiment name -> its trials table (only complete experiments).
@@ -354,7 +400,7 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
         if figures:
             from .figures import build_all
 
-            build_all(root)
+            build_all(root, progress=progress)
         tables = {}
         for name in names:
             path = root / name / "trials.parquet"
@@ -382,7 +428,10 @@ def _shard(text: str | None) -> tuple[int, int] | None:
 def main(argv=None) -> int:
     args = parse_args(argv)
     plugins, layout_envs = load_extensions(args)  # before any config: sections and names
-    base, sweep, _, _ = configure(args.preset, args.regime, args.profile, envs=layout_envs)
+    # The sweep as configured: --list shows the cells and trials that --config and --trials
+    # make, and a bad file or count is refused before any work.
+    base, sweep, _, _ = configure(args.preset, args.regime, args.profile, args.config,
+                                  args.seed, args.trials, layout_envs)  # fmt: skip
     if args.list:
         for name in experiment_names():
             try:
@@ -391,10 +440,8 @@ def main(argv=None) -> int:
                 print(f"{name:<15} ({exc})")
                 continue
             trials = sum(c.n_trials for c in exp.cells)
-            print(
-                f"{name:<15} {exp.paper:<15} {len(exp.cells):>3} cells {trials:>5} trials  "
-                f"{exp.description}"
-            )
+            cells = f"{len(exp.cells):>3} {'cell ' if len(exp.cells) == 1 else 'cells'}"
+            print(f"{name:<15} {exp.paper:<15} {cells} {trials:>5} trials  {exp.description}")
         return 0
     check_arch(args.arch)
     if args.trials is not None and args.trials <= 0:

@@ -139,3 +139,25 @@ def test_the_baselines_move_at_opigas_mean_initial_speed():
         first = in_regime(config, "paper", PROFILES / "paper-per-second.toml")
         robot = config.robot if speed_map == "rev_per_s_capped" else first.robot
         assert robot.baseline_speed_mps == pytest.approx(mean, abs=1e-3)
+
+
+@pytest.mark.parametrize("preset_name", ["paper", "quick"])
+@pytest.mark.parametrize("profile", [None, PROFILES / "paper-per-second.toml"])
+def test_simconfig_paper_is_the_config_the_sweep_builds_for_the_paper_regime(preset_name, profile):
+    import dataclasses
+
+    from opiga_ti.chunks import plan_chunks
+    from opiga_ti.experiments import build, preset
+
+    raw, _ = preset(preset_name)  # the preset's fields, before any regime
+    fields = {f.name: getattr(raw, f.name) for f in dataclasses.fields(raw)}
+    base, grids, regime, _ = sweep.configure(preset_name, "paper", profile)
+    assert regime == "paper"
+    assert SimConfig.paper(profile, **fields) == base
+    assert SimConfig.paper(profile, **fields) != SimConfig(**fields)  # the regime did something
+    # Every chunk a paper-regime sweep runs is in the paper regime: SimConfig.paper of its
+    # own fields gives it back.
+    chunks = plan_chunks(build("encounters", base, grids).cells, base, grids.memory_budget_mb)
+    for chunk in chunks:
+        own = {f.name: getattr(chunk.config, f.name) for f in dataclasses.fields(chunk.config)}
+        assert SimConfig.paper(profile, **own) == chunk.config

@@ -29,6 +29,16 @@ _installed_loaded = False
 def register_controller(cls: type[Controller]) -> type[Controller]:
     """Add a Controller subclass under `cls.name` (usable as a class decorator).
 
+    Once registered, the name works wherever an algorithm is named: `SimConfig(algorithm=...)`,
+    the sweep's `[sweep] algorithms`, the bench and render commands, figures and report
+    (with `cls.title` and `cls.colour`); `cls.settings` becomes the config section
+    `[cls.name]`.
+
+    Args:
+        cls: the `Controller` subclass; its `name` a lowercase identifier, its `kernel` a
+            `KernelController`.
+    Returns:
+        `cls` itself, so the function can decorate the class.
     Raises:
         ConfigError: not a Controller, a name that is not a lowercase identifier, a
             name already registered to another class, or a kernel that is not a

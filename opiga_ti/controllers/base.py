@@ -18,15 +18,24 @@ from ..kernels.controller import FieldSpec, KernelController
 
 
 class Controller:
-    """Base class. Subclasses set the class attributes and override what they need.
+    """Base class of a search algorithm: subclass it, set the class attributes, override
+    what the algorithm needs and register it with `register_controller`.
 
-    Class attributes:
-        name: the algorithm's name in configs, tables and CLIs ("crw").
+    One instance serves a whole batch of trials. Its per-step rules run in the kernels
+    (`kernel`); its Python half runs at the start, at the sync steps it asks for and at
+    the end, on a `Batch` whose per-robot arrays are shaped (n_trials, n_robots) and
+    per-trial arrays (n_trials,), in the config's units (metres, seconds, m/s).
+
+    Attributes:
+        name: the algorithm's name in configs, tables and CLIs ("crw"); a lowercase
+            identifier.
         title: its name in figures and the report ("CRW").
         colour: its colour in figures (a matplotlib colour).
-        kernel: its in-kernel hooks.
-        settings: the dataclass of its config section (`[name]` in TOML), or None.
-        state_keys: learned state kept across trials; empty for memoryless controllers.
+        kernel: its in-kernel hooks (`kernels.controller.KernelController`).
+        settings: the frozen dataclass of its config section (`[name]` in TOML), or None.
+        state_keys: learned state kept across trials (keys of `export_state`, each an
+            array with a leading n_trials axis); empty for memoryless controllers.
+        config: the run's `SimConfig`.
 
     Args:
         config: the run's `SimConfig`.
