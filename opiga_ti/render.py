@@ -1,9 +1,10 @@
 """Animated GIF of one trial: `python -m opiga_ti.render --env urban --algorithm opiga`.
 
-Draws the walled arena, buildings, nest discs, car lanes, objects still present, the cars
-(`SimResult.cars`) and the robots (true radius, coloured by state, heading tick, fading
-trail) from `SimResult.trace`, with matplotlib's Agg canvas and Pillow. Pickup times are
-not in the trace, so they are inferred; see `object_gone_frames`.
+Draws the walled arena, buildings, nest discs, car lanes (with cars), objects still
+present, the cars (`SimResult.cars`) and the robots (true radius, coloured by state,
+heading tick, fading trail) from `SimResult.trace`, with matplotlib's Agg canvas and
+Pillow. Pickup times are not in the trace, so they are inferred; see
+`object_gone_frames`.
 """
 
 from __future__ import annotations
@@ -56,13 +57,13 @@ def object_gone_frames(frame_steps: np.ndarray, picked_step: np.ndarray) -> np.n
     return np.where(picked_step >= 0, gone, len(frame_steps))
 
 
-def _static_scene(ax, layout: Layout) -> None:
+def _static_scene(ax, layout: Layout, lanes: bool) -> None:
     side = layout.side_m
     for xy in layout.nests:
         ax.add_patch(Circle(xy, layout.nest_radius_m, fc="#fdf1c4", ec="#c9a227"))
     for x0, y0, x1, y1 in layout.buildings:
         ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fc="0.6", ec="0.35"))
-    for x0, y0, x1, y1 in layout.lanes:
+    for x0, y0, x1, y1 in layout.lanes if lanes else ():
         ax.add_patch(
             Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, ec=CAR_COLOUR, lw=0.5, ls="--")
         )
@@ -105,7 +106,7 @@ def render_trial(
     if need > max_frames:
         raise ConfigError(
             f"{need} frames needed, more than max frames {max_frames}; use a larger "
-            f"--trace-every (or --every; at least {math.ceil(config.n_steps / (max_frames - 1))})"
+            f"--trace-every (at least {math.ceil(config.n_steps / (max_frames - 1))})"
             " or a shorter --duration"
         )
     config = config.replace(n_trials=1, trace_every=every)
@@ -130,7 +131,7 @@ def render_trial(
     fig = Figure(figsize=(6.0, 6.6), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0.02, 0.01, 0.96, 0.87))
-    _static_scene(ax, layout)
+    _static_scene(ax, layout, lanes=n_cars > 0)
     disc = dict(units="xy", offset_transform=ax.transData, angles=0.0)
     d_obj = 2 * layout.object_radius_m
     objects = EllipseCollection(d_obj, d_obj, offsets=layout.objects, fc="#8b1a1a", **disc)

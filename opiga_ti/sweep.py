@@ -342,10 +342,15 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
 
     Args:
         experiments: names (default: the paper's five).
-        preset, regime, profile, config, seed, trials: as the CLI's flags; `config` a TOML
-            path or a dict of overrides (`{"duration_s": 60, "sweep": {...}}`).
+        preset: "paper" or "quick" (as `--preset`).
         out: run folder; None writes nothing (a temporary folder, removed at the end).
         client: a `distributed.Client`: chunks run as Dask tasks on its cluster.
+        config: a TOML path or a dict of overrides (`{"duration_s": 60, "sweep": {...}}`),
+            as `--config`.
+        regime: "paper" or "ideal" (as `--regime`; None: the preset's).
+        profile: a paper-regime profile file (as `--profile`; None: the shipped one).
+        seed: the base seed of every trial (as `--seed`).
+        trials: trials per grid cell, overriding the preset's (as `--trials`).
         arch: Taichi backend ("cpu", "cuda", "vulkan").
         trace_every: steps between trace frames (0: no trace.parquet).
         shard: (I, N): only every N-th chunk, from the I-th; `merge`: only assemble.
@@ -353,7 +358,8 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
         progress: show a tqdm bar (on stderr) over the robot-steps of every chunk, and one
             over the figures if `figures`.
         figures: also write the figures and ``report.md`` (as ``python -m opiga_ti.figures``).
-        plugins, layouts: plugin specs and layout files (as `--plugin`, `--layout`).
+        plugins: plugin specs, modules or ``.py`` files (as `--plugin`).
+        layouts: layout files run as environments (as `--layout`).
     Returns:
         experiment name -> its trials table (only complete experiments).
     """

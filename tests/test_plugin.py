@@ -183,3 +183,29 @@ def test_a_plugin_controllers_generation_log_reaches_the_run_folder(spiral, tmp_
     logged = load_run(out).generations["spiral-log"]
     assert list(logged["robot"]) == [0, 0, 1] and list(logged["trial"]) == [0, 1, 1]
     assert set(logged["algorithm"]) == {"spiral"} and logged["seed"].notna().all()
+
+
+def test_the_same_controller_defined_again_replaces_it_and_another_is_refused(monkeypatch):
+    from opiga_ti import ConfigError, Controller, register_controller
+    from opiga_ti.controllers import REGISTRY as CONTROLLERS
+
+    monkeypatch.setattr("opiga_ti.controllers.REGISTRY", dict(CONTROLLERS))
+    from opiga_ti import controllers
+
+    def define():  # a notebook cell: the same module and qualified name each run
+        class Again(Controller):
+            name = "again"
+            kernel = CONTROLLERS["crw"].kernel
+
+        return Again
+
+    first, second = define(), define()
+    assert register_controller(first) is first and register_controller(second) is second
+    assert controllers.REGISTRY["again"] is second
+
+    class Other(Controller):
+        name = "again"
+        kernel = CONTROLLERS["crw"].kernel
+
+    with pytest.raises(ConfigError, match="already registered"):
+        register_controller(Other)

@@ -50,7 +50,7 @@ def test_cli_bad_input_is_one_line_exit_2(argv, capsys, tmp_path):
 
 
 def test_too_many_frames_is_refused():
-    with pytest.raises(ConfigError, match="--every"):
+    with pytest.raises(ConfigError, match="--trace-every"):
         render_trial(TINY, "unused.gif", every=1, max_frames=10)
 
 

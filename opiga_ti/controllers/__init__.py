@@ -41,7 +41,8 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
         `cls` itself, so the function can decorate the class.
     Raises:
         ConfigError: not a Controller, a name that is not a lowercase identifier, a
-            name already registered to another class, or a kernel that is not a
+            name already registered to another class (the same class defined again,
+            as by a notebook cell run twice, replaces it), or a kernel that is not a
             `KernelController`.
     """
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
@@ -49,7 +50,11 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
     name = cls.name
     if not (isinstance(name, str) and name.isidentifier() and name == name.lower()):
         raise ConfigError(f"controller name must be a lowercase identifier, got {name!r}")
-    if REGISTRY.get(name, cls) is not cls:
+    known = REGISTRY.get(name, cls)
+    # The same class defined again (a notebook cell run twice, a plugin reloaded) replaces
+    # it; another class of that name is refused.
+    again = (known.__module__, known.__qualname__) == (cls.__module__, cls.__qualname__)
+    if known is not cls and not again:
         raise ConfigError(f"a controller named {name!r} is already registered")
     if not isinstance(cls.kernel, KernelController):
         raise ConfigError(f"controller {name!r}: kernel must be a KernelController")
