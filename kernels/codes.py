@@ -29,20 +29,22 @@ EV_STRATEGY_END = 32
 EV_RUN_DONE = 64
 EV_ARRIVED = 128
 
-# Random streams: one per kind of draw, so draws never share a counter.
-S_CRW = 1
-S_AVOID = 2
-S_RESAMPLE_WINDOW = 3
-S_RESAMPLE_ENERGY = 4
-S_RESAMPLE_FIND = 5
-S_CIRCLE_DIR = 6
-S_LEVY_LEN = 7
-S_LEVY_DIR = 8
-S_LAS_TARGET = 9
-S_SCAAM_TIE = 10
-S_BLOCKED = 11
-S_SIGHTING = 12  # chained with the object's position: one draw per (robot, object, sighting)
-S_RECOGNISE = 1 << 20  # + object index: one draw per (robot, step, object)
+# Random streams: the table is opiga_ti.rng's (the kernels' and the Python side's).
+from ..rng import (  # noqa: E402, F401
+    S_AVOID,
+    S_BLOCKED,
+    S_CIRCLE_DIR,
+    S_CRW,
+    S_LAS_TARGET,
+    S_LEVY_DIR,
+    S_LEVY_LEN,
+    S_RECOGNISE,
+    S_RESAMPLE_ENERGY,
+    S_RESAMPLE_FIND,
+    S_RESAMPLE_WINDOW,
+    S_SCAAM_TIE,
+    S_SIGHTING,
+)
 
 # Float parameters (field `fp`), index -> meaning. Filled by opiga_ti.simulator.
 FP_DT = 0  # s

@@ -8,6 +8,32 @@ stream) and do not depend on the batch a trial ran in. Trial seeds come from
 
 import numpy as np
 
+# Random streams, the one table of them: every kind of draw has its own, so no two kinds
+# of draw share a (seed, robot, counter, stream) key.
+# The kernels' (kernels/rng.py; per robot, the counter a step or an event count):
+S_CRW = 1  # CRW turn draws
+S_AVOID = 2  # avoidance turn direction
+S_RESAMPLE_WINDOW = 3  # OPI-GA strategy resampled at the end of its window
+S_RESAMPLE_ENERGY = 4  # ... when its energy runs out
+S_RESAMPLE_FIND = 5  # ... after a find
+S_CIRCLE_DIR = 6  # OPI-GA circle direction
+S_LEVY_LEN = 7  # Levy run length
+S_LEVY_DIR = 8  # Levy run direction
+S_LAS_TARGET = 9  # LAS target cell
+S_SCAAM_TIE = 10  # SCAAM tie break
+S_BLOCKED = 11  # a blocked robot's new heading
+S_SIGHTING = 12  # chained with the object's position: one draw per (robot, object, sighting)
+S_RECOGNISE = 1 << 20  # + object index: one draw per (robot, step, object)
+# The Python side's (`uniform` below):
+S_CAR_LANES = 700  # per trial: the order cars take the lanes in (opiga_ti.traffic)
+S_CAR_OFFSET = 701  # per trial and lane: where on its lane a car starts
+S_CAR_DIRECTION = 702  # per trial and lane: which way its cars drive
+S_START_HEADING = 900  # per robot: the start heading (opiga_ti.simulator)
+S_GA_INIT = 1000  # + 100 x gene: OPI-GA's initial genes, one draw per bit (at most 30)
+S_GA_CUT = 2000  # + gene: the crossover cut in each gene
+S_GA_MUTATE = 3000  # + 100 x gene: one draw per bit
+S_GA_FIRST = 5000  # whose genes come first in a crossover
+
 _M32 = np.uint64(0xFFFFFFFF)
 
 

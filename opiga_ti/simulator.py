@@ -20,7 +20,7 @@ from .errors import ConfigError
 from .geometry import HOME_DIRECT, HOME_STEPS
 from .layouts import Layout
 from .nests_cars import car_cell_reach_m, reset_cars, reset_nests, traffic_capacity
-from .rng import trial_seeds, uniform
+from .rng import S_START_HEADING, trial_seeds, uniform
 from .scene import CLEAR_CAP_M, Scene, build_scene
 from .spatial import robot_cells
 from .tables import car_table, object_table, robot_table, trace_table, trial_table
@@ -28,7 +28,6 @@ from .traffic import car_spacing
 from .values import convert, seed_array
 
 codes = kernels.codes
-_S_START_HEADING = 900
 _COMPASS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # headings 0..270 deg
 PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
 PROGRESS_EVERY = 1024  # steps between progress callbacks
@@ -248,7 +247,7 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         pos[t, :N] = scene.starts[layout_of[t]]
     world.pos.from_numpy(pos)
     world.pos_prev.from_numpy(pos)
-    u = uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, _S_START_HEADING)
+    u = uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, S_START_HEADING)
     dirv = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
     if config.robot.headings == "compass4":  # the kernels' _func_compass_angle, in numpy
         dirv[:T, :N] = _COMPASS[np.floor(4 * u).astype(np.int64)]

@@ -27,10 +27,9 @@ import numpy as np
 
 from .errors import ConfigError
 from .layouts import LayoutSpec
-from .rng import uniform
+from .rng import S_CAR_DIRECTION, S_CAR_LANES, S_CAR_OFFSET, uniform
 
 CAR_GAP_M = 0.01  # clearance kept between cars of one lane beyond their bodies
-_S_LANES, _S_OFFSET, _S_DIRECTION = 700, 701, 702  # random streams (per trial)
 _SLIDE_M = 0.01  # a car whose start sits on a robot slides along its lane in these steps
 _OFFSET_DRAWS = 32  # offsets a lane may draw before its cars give up
 
@@ -120,7 +119,7 @@ def start_cars(
         raise ConfigError("layout.cars needs a city: only the urban environment has streets")
     seeds = np.asarray(seeds, dtype=np.uint32)
     per = perimeters(lanes)
-    order = np.argsort(uniform(seeds[:, None], 0, np.arange(R)[None, :], _S_LANES), axis=1)
+    order = np.argsort(uniform(seeds[:, None], 0, np.arange(R)[None, :], S_CAR_LANES), axis=1)
     lane = order[:, np.arange(C) % R]
     rank = np.broadcast_to(np.arange(C) // R, (T, C))
     on_lane = (C - 1 - np.arange(C) % R) // R + 1  # cars sharing each car's lane
@@ -142,7 +141,7 @@ def start_cars(
     s = np.zeros((T, C))
     todo = np.ones((T, C), dtype=bool)
     for draw in range(_OFFSET_DRAWS):
-        offset = uniform(seeds[:, None], draw, lane, _S_OFFSET) * per[lane]
+        offset = uniform(seeds[:, None], draw, lane, S_CAR_OFFSET) * per[lane]
         base = offset + per[lane] * rank / on_lane
         placed = ~todo
         for shift in shifts:
@@ -164,7 +163,7 @@ def start_cars(
             break
     if todo.any():
         raise ConfigError(f"no start for {C} cars keeps them {clear_m:g} m from the robots' starts")
-    direction = np.where(uniform(seeds[:, None], 0, lane, _S_DIRECTION) < 0.5, 1, -1)
+    direction = np.where(uniform(seeds[:, None], 0, lane, S_CAR_DIRECTION) < 0.5, 1, -1)
     # The car ahead: on the same lane, the next in the lane's direction (cars keep order):
     # sort each trial's cars by (lane, s along the direction), then each points to the
     # next in its lane's run, the last to the first.

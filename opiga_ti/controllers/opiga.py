@@ -35,13 +35,10 @@ import pandas as pd
 from ..config import OpigaConfig, steps
 from ..kernels import codes
 from ..kernels.ctrl_opiga import FIELDS, OPIGA, OPIGA_COLLECTIVE, TEAM_FIELDS
-from ..rng import uniform
+from ..rng import S_GA_CUT, S_GA_FIRST, S_GA_INIT, S_GA_MUTATE, uniform
 from .base import Controller
 
 GENES = ("speed", "reward", "penalty", "threshold")
-# Stream bases, far from the kernels' streams and from each other (a gene's bits add
-# at most 30, genes 100 each).
-_S_INIT, _S_CUT, _S_MUTATE, _S_FIRST = 1000, 2000, 3000, 5000
 # The kernels' codes of the readings they act on (kernels/codes.py), by config value.
 ENERGY_OUT = {
     "reset_resample": codes.ENERGY_OUT_RESET_RESAMPLE,
@@ -289,7 +286,7 @@ class OpiGA(Controller):
         else:
             self.bits = {}
             for k, g in enumerate(GENES):
-                u = self._draws(batch, 0, _S_INIT + 100 * k, self.bits_per_gene[g])
+                u = self._draws(batch, 0, S_GA_INIT + 100 * k, self.bits_per_gene[g])
                 self.bits[g] = (u < 0.5).astype(np.uint8)
             pmf = np.full((*batch.shape, codes.N_STRATEGIES), 1.0 / codes.N_STRATEGIES)
             succ = np.zeros((*batch.shape, codes.N_STRATEGIES), dtype=np.int32)
@@ -359,18 +356,18 @@ class OpiGA(Controller):
         rate = opts.mutation_rate
         counter = (self.generation + 1)[:, None, None]
         if opts.crossover_first == "random":  # one coin per robot and generation
-            mate_first = self._draws(batch, counter, _S_FIRST, 1)[..., 0] < 0.5
+            mate_first = self._draws(batch, counter, S_GA_FIRST, 1)[..., 0] < 0.5
         else:
             mate_first = opts.crossover_first == "mate"
         for k, g in enumerate(GENES):
             b = self.bits_per_gene[g]
             own = self.bits[g]
             cut = 1 + np.minimum(
-                (self._draws(batch, counter, _S_CUT + k, 1)[..., 0] * (b - 1)).astype(np.int64),
+                (self._draws(batch, counter, S_GA_CUT + k, 1)[..., 0] * (b - 1)).astype(np.int64),
                 b - 2,
             )
             child = crossover_first_child(own, pick_mates(own, mate), cut, mate_first)
-            u = self._draws(batch, counter, _S_MUTATE + 100 * k, b)
+            u = self._draws(batch, counter, S_GA_MUTATE + 100 * k, b)
             child = mutate(child, u, rate, opts.mutation)
             self.bits[g] = np.where(trials[:, None, None], child, own)
         self.generation += trials
