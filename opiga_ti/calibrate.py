@@ -38,7 +38,7 @@ from .cli import (
     run_cli,
 )
 from .config import SimConfig
-from .regimes import KNOBS, REGIMES, check_regime
+from .regimes import KNOBS, PROFILES, REGIMES, check_regime
 from .rng import string_key, trial_seeds
 from .simulator import simulate
 from .sweep import git_revision
@@ -193,6 +193,12 @@ def build_parser():
         "--seed", type=int, default=0, metavar="S", help="root seed of the fit and check trials"
     )
     p.add_argument("--out", default=str(DEFAULT_OUT), metavar="FILE.toml", help="profile to write")
+    p.add_argument(
+        "--force",
+        action="store_true",
+        help="allow --out to replace a profile shipped in opiga_ti/profiles/ (every later "
+        "paper-regime run reads the shipped paper.toml)",
+    )
     add_progress_option(p)
     add_arch_option(p)
     return p
@@ -230,6 +236,8 @@ def main(argv=None) -> int:
     knob = KNOBS[probe.robot.detection]
     bracket = check_bracket(knob, args.bracket)
     out = check_output(args.out)
+    if out.resolve().parent == PROFILES.resolve() and not args.force:
+        fail(f"{out} is a profile shipped with the package; add --force to replace it")
     fit_seeds = trial_seeds(args.seed, (string_key("calibrate-fit"),), args.trials)
     check_seeds = trial_seeds(args.seed, (string_key("calibrate-check"),), args.check_trials)
     evaluations = []

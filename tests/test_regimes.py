@@ -161,3 +161,17 @@ def test_simconfig_paper_is_the_config_the_sweep_builds_for_the_paper_regime(pre
     for chunk in chunks:
         own = {f.name: getattr(chunk.config, f.name) for f in dataclasses.fields(chunk.config)}
         assert SimConfig.paper(profile, **own) == chunk.config
+
+
+def test_calibrate_leaves_the_shipped_profiles_alone_unless_forced(tmp_path, monkeypatch):
+    def shipped():
+        return {p.name: p.read_bytes() for p in sorted(PROFILES.glob("*.toml"))}
+
+    before = shipped()
+    monkeypatch.chdir(tmp_path)
+    args = ["--trials", "1", "--check-trials", "1", "--duration", "2", "--target", "0.5"]
+    args.append("--no-progress")
+    assert run_cli(calibrate.main, args) == 0  # no --out: runs/calibration/profile.toml
+    assert load_profile(tmp_path / "runs" / "calibration" / "profile.toml")["fit_trials"] == 1
+    assert run_cli(calibrate.main, [*args, "--out", str(PROFILES / "paper.toml")]) == 2
+    assert shipped() == before
