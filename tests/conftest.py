@@ -5,6 +5,11 @@ Every process a test starts (pytest-xdist workers, subprocesses, Dask workers) i
 the environment set here, so they all compile kernels with the same Taichi settings
 (one CPU thread each: the offline cache keys include the thread count) into the same
 folder, and a kernel one process compiled and saved at its exit loads in the next.
+
+The tests compile without Taichi's CFG passes (`TI_CFG_OPTIMIZATION=0`): compiling is
+most of the suite's time and about 40 % faster so, and no result changes (every table
+of 72 configs identical, CONTRIBUTING.md; `tests/test_compile_settings.py` checks one
+config against the default). Runs outside the tests keep Taichi's default.
 """
 
 import os
@@ -19,6 +24,7 @@ KERNEL_CACHE = ROOT / ".ticache"  # ignored by git
 
 os.environ.setdefault("TI_OFFLINE_CACHE_FILE_PATH", str(KERNEL_CACHE))
 os.environ.setdefault("TI_CPU_MAX_NUM_THREADS", "1")
+os.environ.setdefault("TI_CFG_OPTIMIZATION", "0")
 
 from opiga_ti import kernels  # noqa: E402  (after the environment above)
 from opiga_ti.controllers import BUILT_IN, load_plugin  # noqa: E402
