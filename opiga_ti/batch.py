@@ -94,9 +94,29 @@ class Batch:
     field, in robot-id order; `set(name, values)` writes it (values broadcast to
     that block). Spatial runs keep robots in cell order in memory (`reorder`);
     get and set hide that.
+
+    Every attribute is declared here (`__slots__`): no module adds one of its own.
+
+    Attributes:
+        world: the `kernels.World` the run uses (perhaps larger than the run).
+        config: the run's `SimConfig`.
+        seeds: (T,) uint32 trial seeds; ``n_trials`` T, ``n_robots`` N, ``shape`` (T, N).
+        layouts: the `Layout`s given; ``layout_index`` (T,) int32 each trial's.
+        learning_time_s: (T,) float64 OPI-GA generation duration (s) per trial.
+        robot_cell_m: side (m) of the cells robots are sorted into (spatial runs).
+        rid: (T, N) robot id in each memory slot; None: slot k holds robot k.
+        object_order: (T, O) layout index of each kernel object (spatial worlds number
+            objects in bin order); None: kernel object k is the layout's object k.
+        cars: with cars, their step-0 state (`opiga_ti.traffic.start_cars`); else None.
     """
 
-    def __init__(self, world, config: SimConfig, seeds: np.ndarray):
+    __slots__ = (
+        "world", "config", "seeds", "n_trials", "n_robots", "shape", "_t", "layouts",
+        "layout_index", "learning_time_s", "robot_cell_m", "rid", "object_order", "cars",
+    )  # fmt: skip
+
+    def __init__(self, world, config: SimConfig, seeds: np.ndarray, layouts=(),
+                 layout_index=None, learning_time_s=None, robot_cell_m: float = 0.0):  # fmt: skip
         self.world = world
         self.config = config
         self.seeds = seeds.astype(np.uint32)
@@ -104,11 +124,15 @@ class Batch:
         self.n_robots = config.n_robots
         self.shape = (self.n_trials, self.n_robots)
         self._t = np.arange(self.n_trials)[:, None]
-        self.rid = None  # (T, N) robot id in each slot; None: slot k holds robot k
-        # (T, O) layout index of each kernel object (spatial worlds number objects in bin
-        # order); None: kernel object k is the layout's object k.
+        self.layouts = list(layouts)
+        self.layout_index = (
+            np.zeros(self.n_trials, np.int32) if layout_index is None else layout_index
+        )
+        self.learning_time_s = learning_time_s
+        self.robot_cell_m = robot_cell_m
+        self.rid = None
         self.object_order = None
-        self.cars = None  # with cars: their step-0 state (opiga_ti.traffic.start_cars)
+        self.cars = None
 
     def get(self, name: str) -> np.ndarray:
         block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]

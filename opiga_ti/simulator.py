@@ -341,13 +341,10 @@ def prepare(
     )
     need = (config.n_trials, config.n_robots, n_objects, len(layouts), scene.grid_n)
     world = get_world(capacity, need)
-    batch = Batch(world, config, seeds)
-    batch.layout_index = layout_index
-    batch.learning_time_s = learning_time_s
-    batch.robot_cell_m = scene.robot_cell_m
+    batch = Batch(world, config, seeds, layouts, layout_index, learning_time_s,
+                  scene.robot_cell_m)  # fmt: skip
     _reset_world(world, batch, layouts, scene, config)
     _fill_params(world, config, layouts[0], scene, controller)
-    batch.layouts = layouts
     controller.start(batch, initial_state)
     return batch, controller
 

@@ -269,3 +269,13 @@ def test_the_object_table_agrees_with_the_trial_counts(urban_trace):
     done = objects[objects["dropped_step"] >= 0]
     assert (done["dropped_step"] > done["picked_step"]).all()
     assert ((objects["picked_step"] >= 0) == (objects["picked_by"] >= 0)).all()
+
+
+def test_a_batch_declares_every_attribute():
+    from opiga_ti.batch import Batch
+
+    batch, _ = prepare(small(algorithm="opiga", n_robots=4))
+    assert all(hasattr(batch, name) for name in Batch.__slots__)
+    assert batch.layout_index.shape == (2,) and len(batch.layouts) == 1
+    with pytest.raises(AttributeError):
+        batch.extra = 1  # a module adding state of its own to the run
