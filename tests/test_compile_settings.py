@@ -15,7 +15,7 @@ from opiga_ti import SimConfig, simulate
 from .result_hashes import table_hash
 
 TABLES = ("trials", "robots", "objects", "generations")
-CONFIG = {"env": "urban", "algorithm": "opiga", "n_robots": 10, "n_trials": 2, "duration_s": 30.0}
+CONFIG = {"env": "urban", "algorithm": "crw", "n_robots": 10, "n_trials": 2, "duration_s": 30.0}
 SCRIPT = f"""
 import json
 from opiga_ti import SimConfig, simulate
@@ -36,4 +36,4 @@ def test_the_default_compile_gives_the_tests_tables(tmp_path):
     )  # fmt: skip
     theirs = json.loads(out.stdout.strip().splitlines()[-1])
     assert theirs == {t: table_hash(getattr(ours, t)) for t in TABLES}
-    assert ours.trials["collisions"].sum() > 0 and ours.generations is not None
+    assert ours.trials["collisions"].sum() > 0 and ours.trials["pickups"].sum() > 0

@@ -46,6 +46,11 @@ scaling_duration_s = 3.0
 scaling_envs = ["rn"]
 sensitivity_steps = 2
 sensitivity_trials = 1
+traffic_cars = [0, 5]
+traffic_population = 4
+traffic_trials = 1
+fitness_populations = [4]
+fitness_trials = 2
 """
 TABLES = ("trials", "generations", "trace")
 
