@@ -64,7 +64,7 @@ def _assert_same_contacts_and_encounters(cells, brute):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("n", [40, 300, 1200])
+@pytest.mark.parametrize("n", [1200, 300, 40])  # largest first: the others borrow its worlds
 def test_cell_list_encounters_equal_brute_force(n):
     side = 10.0
     rng = np.random.default_rng(n)
@@ -181,6 +181,7 @@ def test_the_scaling_experiments_smallest_grid_runs(tmp_path):
     cfg = tmp_path / "s.toml"
     cfg.write_text(
         "[sweep]\nscaling_populations = [15, 150]\nscaling_trials = 1\nscaling_duration_s = 5.0\n"
+        'scaling_algorithms = ["crw"]\n'  # the grid's mechanics; OPI-GA's spatial runs: above
     )
     out = tmp_path / "run"
     code = run_cli(
