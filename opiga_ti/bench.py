@@ -5,8 +5,9 @@ Cases (all on one machine, one run, so ratios compare):
   regime of `--regime` (paper: compass headings and the calibrated recognition rate;
   ideal: the model as built; see opiga_ti.regimes);
 - breakdown (in the first regime): the same CRW case with one physics phase compiled out at a time
-  (static rays, robot-robot checks, object scan); a phase's share is the time it
-  removes. Controller sync and Python are timed directly;
+  (static rays, robot-robot checks, object scan); a phase's share is the CPU time per
+  robot-step it removes (`phase_share`; "n/a" where the run without it was not cheaper,
+  which on a shared machine is noise). Controller sync and Python are timed directly;
 - scaling (in the first regime): one trial of 10^4, 10^5, 10^6 robots (CRW, spread over an arena at
   the paper's density, RN and Urban), per-step schedule with cell lists:
   robot-steps per second, bytes per robot (and of them, the state the detection
@@ -246,6 +247,16 @@ def n_rows(regimes, populations, cars: int, scaling_cars: int) -> int:
     return n * len(regimes) + (n if cars else 0) + len(PHASES) + per_population * len(populations)
 
 
+def phase_share(full: dict, ablated: dict) -> float | None:
+    """The share of `full`'s CPU time per robot-step that compiling a phase out saved
+    (`ablated`), or None where it saved nothing: on a shared machine a run can come out
+    slower by chance, and a share of 0 would then be a wrong reading, not a measure.
+    CPU time rather than wall time, so that time the process waited for a core is left
+    out."""
+    saved = 1.0 - ablated["cpu_ns_per_robot_step"] / full["cpu_ns_per_robot_step"]
+    return saved if saved > 0 else None
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
     check_arch(args.arch)
@@ -309,15 +320,17 @@ def main(argv=None) -> int:
                     f"cars (CPU time per robot-step {rec['cpu_vs_no_cars']:.2f} x)"
                 )
         full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
-        say(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of wall time")
+        say(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of CPU time")
         for phase, bit in PHASES.items():
             rec = time_case(base, args.arch, args.repeat, ablate=bit)
             rec.update(case=f"without {phase}", regime=regimes[0])
             records.append(rec)
             bar.update()
-            share = max(0.0, 1.0 - rec["seconds"] / full["seconds"])
-            rec["phase_share"] = share
-            say(f"  {phase:<32} {100 * share:5.1f}%")
+            rec["phase_share"] = phase_share(full, rec)
+            say(f"  {phase:<32} " + (
+                f"{100 * rec['phase_share']:5.1f}%" if rec["phase_share"] is not None
+                else "  n/a (the run without it was not cheaper: noise)"
+            ))  # fmt: skip
         say(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
         if populations:
             say(

@@ -70,3 +70,11 @@ def test_bench_rejects_bad_scaling_flags_before_running(flags, capsys):
     captured = capsys.readouterr()
     assert captured.err.startswith("error: ") and captured.err.count("\n") == 1
     assert captured.out == ""  # no case ran
+
+
+def test_a_phase_share_is_the_cpu_time_it_saves_or_none_within_noise():
+    from opiga_ti.bench import phase_share
+
+    full = {"cpu_ns_per_robot_step": 100.0, "seconds": 1.0}
+    assert phase_share(full, {"cpu_ns_per_robot_step": 75.0, "seconds": 2.0}) == 0.25
+    assert phase_share(full, {"cpu_ns_per_robot_step": 110.0, "seconds": 0.5}) is None
