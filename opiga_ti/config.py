@@ -313,7 +313,16 @@ def _probability(name, value):
 
 def validate(c: SimConfig) -> None:
     """Range checks across the whole config (types are `values.Strict`'s); raises
-    ConfigError naming the field."""
+    ConfigError naming the field. Sections in order: the run, the robot, the walks, OPI-GA,
+    the cell-based baselines."""
+    _validate_run(c)
+    _validate_robot(c.robot)
+    _validate_walks(c)
+    _validate_opiga(c.opiga)
+    _validate_cells(c)
+
+
+def _validate_run(c: SimConfig) -> None:
     environments.get(c.env)  # an unknown environment is a ConfigError listing the known
     from .controllers import get
 
@@ -336,7 +345,9 @@ def validate(c: SimConfig) -> None:
     for name in ("reorder_every", "trace_every"):
         if getattr(c, name) < 0:
             raise ConfigError(f"{name} must be an integer >= 0, got {getattr(c, name)!r}")
-    r = c.robot
+
+
+def _validate_robot(r: RobotConfig) -> None:
     for name in (
         "radius_m",
         "top_speed_mps",
@@ -366,13 +377,18 @@ def validate(c: SimConfig) -> None:
         _non_negative(f"robot.{name}", getattr(r, name))
     if r.baseline_speed_mps > r.top_speed_mps:
         raise ConfigError("robot.baseline_speed_mps exceeds robot.top_speed_mps")
+
+
+def _validate_walks(c: SimConfig) -> None:
     _positive("crw.interval_s", c.crw.interval_s)
     _probability("crw.p_ahead", c.crw.p_ahead)
     if c.levy.mu <= 1.0:
         raise ConfigError(f"levy.mu must exceed 1, got {c.levy.mu!r}")
     _positive("levy.min_run_m", c.levy.min_run_m)
     _non_negative("levy.max_run_m", c.levy.max_run_m)
-    g = c.opiga
+
+
+def _validate_opiga(g: OpigaConfig) -> None:
     _non_negative("opiga.learning_time_s", g.learning_time_s)
     _positive("opiga.strategy_duration_s", g.strategy_duration_s)
     for name in ("speed_bits", "reward_bits", "penalty_bits", "threshold_bits"):
@@ -391,6 +407,9 @@ def validate(c: SimConfig) -> None:
             choices = ", ".join(repr(a) for a in allowed)
             raise ConfigError(f"opiga.{name} must be one of {choices}, got {getattr(g, name)!r}")
     _positive("opiga.wheel_radius_m", g.wheel_radius_m)
+
+
+def _validate_cells(c: SimConfig) -> None:
     if c.las.cells_per_side < 2:
         raise ConfigError(
             f"las.cells_per_side must be an integer >= 2, got {c.las.cells_per_side!r}"
