@@ -150,6 +150,40 @@ def nest_grid(spec: LayoutSpec, buildings: np.ndarray) -> np.ndarray:
     return nests
 
 
+def _clustered_objects(rng, spec: LayoutSpec, ok, where: str):
+    """PL's objects: ``(objects (O, 2) m, cluster_of (O,))``, cluster sizes drawn from
+    the power law, each cluster's objects placed in a disc round its centre; `ok` says
+    which points are free, `where` names the layout in errors."""
+    side, margin, r_obj = spec.side_m, spec.wall_margin_m, spec.object_radius_m
+    lo, hi = margin + spec.cluster_radius_m, side - margin - spec.cluster_radius_m
+    if hi <= lo:
+        raise ConfigError(f"no room for clusters of radius {spec.cluster_radius_m} m in {where}")
+    centres = _place(
+        spec.n_clusters, lambda k: rng.uniform(lo, hi, size=(k, 2)), ok, 0.0, np.zeros((0, 2))
+    )
+    if centres is None:
+        raise ConfigError(f"cannot place {spec.n_clusters} cluster centres in {where}")
+    k = np.arange(1, spec.cluster_max + 1)
+    p = k ** -float(spec.cluster_exponent)
+    sizes = rng.choice(k, size=spec.n_clusters, p=p / p.sum())
+    objects = np.zeros((0, 2))
+    for c, size in zip(centres, sizes, strict=True):
+
+        def in_disc(m, c=c):
+            r = spec.cluster_radius_m * np.sqrt(rng.uniform(size=m))
+            a = rng.uniform(0, 2 * np.pi, size=m)
+            return c + np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+        new = _place(int(size), in_disc, ok, 2 * r_obj, objects)
+        if new is None:
+            raise ConfigError(
+                f"cannot place a cluster of {size} objects within {spec.cluster_radius_m} m"
+                f" of its centre in {where}: objects would overlap or leave the free space"
+            )
+        objects = np.concatenate([objects, new])
+    return objects, np.repeat(np.arange(spec.n_clusters), sizes)
+
+
 def generate(env: str, env_seed: int, spec: LayoutSpec | None = None) -> Layout:
     """Generate the layout of ``env`` from ``env_seed``.
 
@@ -193,33 +227,7 @@ def generate(env: str, env_seed: int, spec: LayoutSpec | None = None) -> Layout:
             raise ConfigError(f"cannot place {n} objects in {where}: not enough free space")
         cluster_of = np.full(n, -1)
     else:
-        lo, hi = margin + spec.cluster_radius_m, side - margin - spec.cluster_radius_m
-        if hi <= lo:
-            raise ConfigError(
-                f"no room for clusters of radius {spec.cluster_radius_m} m in {where}"
-            )
-        centres = _place(spec.n_clusters, uniform(lo, hi), ok, 0.0, np.zeros((0, 2)))
-        if centres is None:
-            raise ConfigError(f"cannot place {spec.n_clusters} cluster centres in {where}")
-        k = np.arange(1, spec.cluster_max + 1)
-        p = k ** -float(spec.cluster_exponent)
-        sizes = rng.choice(k, size=spec.n_clusters, p=p / p.sum())
-        objects = np.zeros((0, 2))
-        for c, size in zip(centres, sizes, strict=True):
-
-            def in_disc(m, c=c):
-                r = spec.cluster_radius_m * np.sqrt(rng.uniform(size=m))
-                a = rng.uniform(0, 2 * np.pi, size=m)
-                return c + np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
-
-            new = _place(int(size), in_disc, ok, 2 * r_obj, objects)
-            if new is None:
-                raise ConfigError(
-                    f"cannot place a cluster of {size} objects within {spec.cluster_radius_m} m"
-                    f" of its centre in {where}: objects would overlap or leave the free space"
-                )
-            objects = np.concatenate([objects, new])
-        cluster_of = np.repeat(np.arange(spec.n_clusters), sizes)
+        objects, cluster_of = _clustered_objects(rng, spec, ok, where)
     return Layout(
         env=env,
         env_seed=int(env_seed),

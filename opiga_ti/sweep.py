@@ -370,12 +370,7 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
     base, sweep, regime, profile_values = configure(
         preset, regime, profile, config, seed, trials, layout_envs
     )
-    names = list(experiments or default_experiments())
-    for name in names:
-        if name not in experiment_names():
-            raise ConfigError(
-                f"unknown experiment {name!r}; choose from {', '.join(experiment_names())}"
-            )
+    names = _experiment_names(experiments)
     if trace_every < 0:
         raise ConfigError(f"--trace-every must be >= 0, got {trace_every}")
     scratch = tempfile.TemporaryDirectory(prefix="opiga-run-") if out is None else None
@@ -407,16 +402,32 @@ def run(experiments=None, preset="paper", out=None, client=None, config=None, *,
             from .figures import build_all
 
             build_all(root, progress=progress)
-        tables = {}
-        for name in names:
-            path = root / name / "trials.parquet"
-            manifest = json.loads((root / name / "manifest.json").read_text())
-            if manifest.get("status") == "complete" and path.is_file():
-                tables[name] = pd.read_parquet(path)
-        return tables
+        return _complete_tables(root, names)
     finally:
         if scratch is not None:
             scratch.cleanup()
+
+
+def _experiment_names(experiments) -> list[str]:
+    """The named experiments (default: the paper's five); ConfigError for an unknown one."""
+    names = list(experiments or default_experiments())
+    for name in names:
+        if name not in experiment_names():
+            raise ConfigError(
+                f"unknown experiment {name!r}; choose from {', '.join(experiment_names())}"
+            )
+    return names
+
+
+def _complete_tables(root: Path, names) -> dict[str, pd.DataFrame]:
+    """Experiment name -> its trials table, for the complete experiments of `root`."""
+    tables = {}
+    for name in names:
+        path = root / name / "trials.parquet"
+        manifest = json.loads((root / name / "manifest.json").read_text())
+        if manifest.get("status") == "complete" and path.is_file():
+            tables[name] = pd.read_parquet(path)
+    return tables
 
 
 def _shard(text: str | None) -> tuple[int, int] | None:
