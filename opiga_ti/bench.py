@@ -257,7 +257,8 @@ def phase_share(full: dict, ablated: dict) -> float | None:
     return saved if saved > 0 else None
 
 
-def main(argv=None) -> int:
+def _checked_args(argv):
+    """The parsed flags, each checked (one-line errors) before any case runs."""
     args = build_parser().parse_args(argv)
     check_arch(args.arch)
     load_plugins(args.plugin)
@@ -267,17 +268,100 @@ def main(argv=None) -> int:
         args.trials, args.duration, args.repeat = 50, 10.0, 1
     if args.trials <= 0 or args.duration <= 0 or args.repeat <= 0:
         fail("--trials, --duration and --repeat must be positive")
-    regimes = [check_regime(r.strip()) for r in args.regime.split(",")]
-    populations = scaling_populations(args.scaling)
-    if populations and args.scaling_steps <= 0:
+    args.regimes = [check_regime(r.strip()) for r in args.regime.split(",")]
+    args.populations = scaling_populations(args.scaling)
+    if args.populations and args.scaling_steps <= 0:
         fail("--scaling-steps must be positive")
     if args.cars < 0 or args.scaling_cars < 0:
         fail("--cars and --scaling-cars must be >= 0")
+    return args
+
+
+def _paper_rows(args, regime_of, records, row) -> None:
+    """Every controller in the paper-regime case, in each regime."""
+    for regime in args.regimes:
+        for alg in controllers.names():
+            config = regime_of(paper_regime(args.duration, args.trials), regime)
+            rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
+            rec.update(case="paper regime", regime=regime)
+            row(
+                rec,
+                f"{rec['case']:<24} {regime:<9} {alg:<8} "
+                f"{rec['robot_steps_per_s'] / 1e6:>14.1f} {100 * rec['python_share']:>8.1f}%",
+            )
+
+
+def _traffic_rows(args, base, row, say) -> None:
+    """Every controller in the paper-regime case with `--cars` cars, against none."""
+    regime = args.regimes[0]
+    say(
+        f"\ntraffic ({regime}): the paper-regime case with {args.cars} cars per trial, "
+        "alternating with the same case without cars; medians of the pairs' ratios"
+    )
+    for alg in controllers.names():
+        rec = traffic_case(base.replace(algorithm=alg), args.cars, args.arch, args.repeat)
+        rec["regime"] = regime
+        row(
+            rec,
+            f"{'traffic':<24} {regime:<9} {alg:<8} "
+            f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {rec['vs_no_cars']:.2f} x without "
+            f"cars (CPU time per robot-step {rec['cpu_vs_no_cars']:.2f} x)",
+        )
+
+
+def _breakdown_rows(args, base, full, row, say) -> None:
+    """CRW's paper-regime case with each physics phase compiled out in turn."""
+    say(f"\nbreakdown (CRW, paper regime, {args.regimes[0]}): share of CPU time")
+    for phase, bit in PHASES.items():
+        rec = time_case(base, args.arch, args.repeat, ablate=bit)
+        rec.update(case=f"without {phase}", regime=args.regimes[0])
+        rec["phase_share"] = phase_share(full, rec)
+        share = rec["phase_share"]
+        row(rec, f"  {phase:<32} " + (
+            f"{100 * share:5.1f}%" if share is not None
+            else "  n/a (the run without it was not cheaper: noise)"
+        ))  # fmt: skip
+    say(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
+
+
+def _scaling_rows(args, regime_of, row, say) -> None:
+    """One trial of each `--scaling` population in RN and Urban (and with cars)."""
+    say(
+        f"\nscaling ({args.regimes[0]}): one trial, CRW, robots spread at the paper's density, "
+        "per-step schedule"
+    )
+    head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
+    say(
+        f"{head} {'of it detection':>16} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} "
+        f"{'cores':>6}"
+    )
+    for n in args.populations:
+        cases = [("rn", 0), ("urban", 0)] + (
+            [("urban", args.scaling_cars)] if args.scaling_cars else []
+        )
+        for env, cars in cases:
+            rec = scaling_case(
+                n, env, args.arch, args.scaling_steps, args.repeat,
+                lambda c: regime_of(c, args.regimes[0]), cars=cars,
+            )  # fmt: skip
+            rec["regime"] = args.regimes[0]
+            name = f"{env}+{cars}c" if cars else env
+            row(
+                rec,
+                f"{n:>9} {name:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
+                f"{rec['bytes_per_robot']:>12.0f} {rec['detection_bytes_per_robot']:>16.0f} "
+                f"{1e9 / rec['robot_steps_per_s']:>14.1f} "
+                f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}",
+            )
+
+
+def main(argv=None) -> int:
+    args = _checked_args(argv)
 
     def regime_of(config, regime):
         return in_regime(config, regime, args.profile if regime == "paper" else None)
 
-    base = regime_of(paper_regime(args.duration, args.trials), regimes[0])
+    base = regime_of(paper_regime(args.duration, args.trials), args.regimes[0])
     records = []
     pinned = kernels.backend.pin_requested()
     print(
@@ -285,7 +369,7 @@ def main(argv=None) -> int:
         f"arch {args.arch}{', threads pinned' if pinned else ''}; median of {args.repeat}"
     )
     print(f"{'case':<24} {'regime':<9} {'controller':<8} {'Mrobot-steps/s':>14} {'python %':>9}")
-    rows = n_rows(regimes, populations, args.cars, args.scaling_cars)
+    rows = n_rows(args.regimes, args.populations, args.cars, args.scaling_cars)
     bar_options = dict(desc="bench", unit="row", disable=args.no_progress, dynamic_ncols=True)
     with tqdm(total=rows, **bar_options) as bar:
 
@@ -293,79 +377,19 @@ def main(argv=None) -> int:
             """One line of the tables on stdout, written above the bar."""
             bar.write(text, file=sys.stdout)
 
-        for regime in regimes:
-            for alg in controllers.names():
-                config = regime_of(paper_regime(args.duration, args.trials), regime)
-                rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
-                rec.update(case="paper regime", regime=regime)
-                records.append(rec)
-                bar.update()
-                say(
-                    f"{rec['case']:<24} {regime:<9} {alg:<8} "
-                    f"{rec['robot_steps_per_s'] / 1e6:>14.1f} {100 * rec['python_share']:>8.1f}%"
-                )
-        if args.cars:
-            say(
-                f"\ntraffic ({regimes[0]}): the paper-regime case with {args.cars} cars per trial, "
-                "alternating with the same case without cars; medians of the pairs' ratios"
-            )
-            for alg in controllers.names():
-                rec = traffic_case(base.replace(algorithm=alg), args.cars, args.arch, args.repeat)
-                rec["regime"] = regimes[0]
-                records.append(rec)
-                bar.update()
-                say(
-                    f"{'traffic':<24} {regimes[0]:<9} {alg:<8} "
-                    f"{rec['robot_steps_per_s'] / 1e6:>14.1f}   {rec['vs_no_cars']:.2f} x without "
-                    f"cars (CPU time per robot-step {rec['cpu_vs_no_cars']:.2f} x)"
-                )
-        full = next(r for r in records if r["controller"] == "crw" and r["regime"] == regimes[0])
-        say(f"\nbreakdown (CRW, paper regime, {regimes[0]}): share of CPU time")
-        for phase, bit in PHASES.items():
-            rec = time_case(base, args.arch, args.repeat, ablate=bit)
-            rec.update(case=f"without {phase}", regime=regimes[0])
+        def row(rec: dict, text: str) -> None:
             records.append(rec)
             bar.update()
-            rec["phase_share"] = phase_share(full, rec)
-            say(f"  {phase:<32} " + (
-                f"{100 * rec['phase_share']:5.1f}%" if rec["phase_share"] is not None
-                else "  n/a (the run without it was not cheaper: noise)"
-            ))  # fmt: skip
-        say(f"  {'controller sync + Python':<32} {100 * full['python_share']:5.1f}%")
-        if populations:
-            say(
-                f"\nscaling ({regimes[0]}): one trial, CRW, robots spread at the paper's density, "
-                "per-step schedule"
-            )
-            head = f"{'robots':>9} {'env':<6} {'Mrobot-steps/s':>14} {'bytes/robot':>12}"
-            say(
-                f"{head} {'of it detection':>16} {'ns/robot-step':>14} {'CPU ns/robot-step':>18} "
-                f"{'cores':>6}"
-            )
-        for n in populations:
-            cases = [("rn", 0), ("urban", 0)] + (
-                [("urban", args.scaling_cars)] if args.scaling_cars else []
-            )
-            for env, cars in cases:
-                rec = scaling_case(
-                    n,
-                    env,
-                    args.arch,
-                    args.scaling_steps,
-                    args.repeat,
-                    lambda c: regime_of(c, regimes[0]),
-                    cars=cars,
-                )
-                rec["regime"] = regimes[0]
-                records.append(rec)
-                bar.update()
-                name = f"{env}+{cars}c" if cars else env
-                say(
-                    f"{n:>9} {name:<6} {rec['robot_steps_per_s'] / 1e6:>14.2f} "
-                    f"{rec['bytes_per_robot']:>12.0f} {rec['detection_bytes_per_robot']:>16.0f} "
-                    f"{1e9 / rec['robot_steps_per_s']:>14.1f} "
-                    f"{rec['cpu_ns_per_robot_step']:>18.1f} {rec['cores']:>6.2f}"
-                )
+            say(text)
+
+        _paper_rows(args, regime_of, records, row)
+        if args.cars:
+            _traffic_rows(args, base, row, say)
+        first = args.regimes[0]
+        full = next(r for r in records if r["controller"] == "crw" and r["regime"] == first)
+        _breakdown_rows(args, base, full, row, say)
+        if args.populations:
+            _scaling_rows(args, regime_of, row, say)
     if args.out:
         with open(args.out, "w") as fh:
             json.dump(records, fh, indent=1)

@@ -73,6 +73,74 @@ def _static_scene(ax, layout: Layout, lanes: bool) -> None:
     ax.set_yticks([])
 
 
+def _checked_every(config: SimConfig, fps, every, max_frames) -> int:
+    """Steps between frames (`every`, or the config's, or about FRAME_S); ConfigError for
+    a non-positive fps, every or max_frames, or more frames than max_frames."""
+    every = every or config.trace_every or steps(FRAME_S, config.dt_s)
+    for name, value, least in (("fps", fps, 1), ("every", every, 1), ("max_frames", max_frames, 2)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ConfigError(f"{name} must be an integer >= {least}, got {value!r}")
+    need = n_frames(config.n_steps, every)
+    if need > max_frames:
+        raise ConfigError(
+            f"{need} frames needed, more than max frames {max_frames}; use a larger "
+            f"--trace-every (at least {math.ceil(config.n_steps / (max_frames - 1))})"
+            " or a shorter --duration"
+        )
+    return every
+
+
+def _trial_frames(res, config: SimConfig):
+    """Trial 0's frames: (steps (F,), robot xy (F, R, 2) m, headings (F, R) rad, states
+    (F, R), the frame each object is gone from (O,), car xy (F, C, 2) m)."""
+    tr = res.trace[res.trace.trial == 0].sort_values(["step", "robot"])
+    step_of = np.unique(tr.step.to_numpy())
+    n_f, n_r = len(step_of), config.n_robots
+    xy = tr[["x", "y"]].to_numpy().reshape(n_f, n_r, 2)
+    heading = tr.heading.to_numpy().reshape(n_f, n_r)
+    state = tr.state.to_numpy().reshape(n_f, n_r).clip(0, 2)
+    picked = res.objects[res.objects.trial == 0].sort_values("object")["picked_step"].to_numpy()
+    gone = object_gone_frames(step_of, picked)
+    n_cars = config.layout.cars
+    if n_cars:
+        cars = res.cars[res.cars.trial == 0].sort_values(["step", "car"])
+        car_xy = cars[["x", "y"]].to_numpy().reshape(n_f, n_cars, 2)
+    else:
+        car_xy = np.zeros((n_f, 0, 2))
+    return step_of, xy, heading, state, gone, car_xy
+
+
+def _moving_artists(ax, layout: Layout, config: SimConfig, xy, car_xy):
+    """The collections a frame updates (objects, trails, bodies, heading ticks, cars),
+    added to `ax` at the first frame, with the legend."""
+    radius = config.robot.radius_m
+    disc = dict(units="xy", offset_transform=ax.transData, angles=0.0)
+    d_obj = 2 * layout.object_radius_m
+    objects = EllipseCollection(d_obj, d_obj, offsets=layout.objects, fc="#8b1a1a", **disc)
+    trails = LineCollection([], linewidths=1.5)
+    bodies = EllipseCollection(2 * radius, 2 * radius, offsets=xy[0], ec="black", lw=0.6, **disc)
+    ticks = LineCollection([], colors="black", linewidths=1.2)
+    d_car = 2 * config.layout.car_radius_m
+    car_discs = EllipseCollection(d_car, d_car, offsets=car_xy[0], fc=CAR_COLOUR, **disc)
+    for artist in (objects, trails, bodies, ticks, car_discs):
+        ax.add_collection(artist)
+    handles = [
+        Line2D([], [], ls="", marker="o", ms=8, mfc=c, mec="black", label=n)
+        for n, c in zip(STATE_NAMES, STATE_COLOURS, strict=True)
+    ]
+    if config.layout.cars:
+        handles.append(Line2D([], [], ls="", marker="o", ms=8, mfc=CAR_COLOUR, label="car"))
+    ax.legend(
+        handles=handles,
+        loc="lower center",
+        bbox_to_anchor=(0.5, 0.99),
+        ncol=len(handles),
+        fontsize=8,
+        frameon=False,
+    )
+    return objects, trails, bodies, ticks, car_discs
+
+
 def render_trial(
     config: SimConfig,
     out_path,
@@ -98,64 +166,20 @@ def render_trial(
     Raises:
         ConfigError: non-positive fps, every or max_frames, or too many frames.
     """
-    every = every or config.trace_every or steps(FRAME_S, config.dt_s)
-    for name, value, least in (("fps", fps, 1), ("every", every, 1), ("max_frames", max_frames, 2)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise ConfigError(f"{name} must be an integer >= {least}, got {value!r}")
-    need = n_frames(config.n_steps, every)
-    if need > max_frames:
-        raise ConfigError(
-            f"{need} frames needed, more than max frames {max_frames}; use a larger "
-            f"--trace-every (at least {math.ceil(config.n_steps / (max_frames - 1))})"
-            " or a shorter --duration"
-        )
+    every = _checked_every(config, fps, every, max_frames)
     config = config.replace(n_trials=1, trace_every=every)
     res = simulate(config, arch=arch)
     layout = res.layouts[0]
-    tr = res.trace[res.trace.trial == 0].sort_values(["step", "robot"])
-    step_of = np.unique(tr.step.to_numpy())
+    step_of, xy, heading, state, gone, car_xy = _trial_frames(res, config)
     n_f, n_r = len(step_of), config.n_robots
-    xy = tr[["x", "y"]].to_numpy().reshape(n_f, n_r, 2)
-    heading = tr.heading.to_numpy().reshape(n_f, n_r)
-    state = tr.state.to_numpy().reshape(n_f, n_r).clip(0, 2)
-    picked = res.objects[res.objects.trial == 0].sort_values("object")["picked_step"].to_numpy()
-    gone = object_gone_frames(step_of, picked)
     radius = config.robot.radius_m
     n_cars = config.layout.cars
-    if n_cars:
-        cars = res.cars[res.cars.trial == 0].sort_values(["step", "car"])
-        car_xy = cars[["x", "y"]].to_numpy().reshape(n_f, n_cars, 2)
-    else:
-        car_xy = np.zeros((n_f, 0, 2))
 
     fig = Figure(figsize=(6.0, 6.6), dpi=100)
     FigureCanvasAgg(fig)
     ax = fig.add_axes((0.02, 0.01, 0.96, 0.87))
     _static_scene(ax, layout, lanes=n_cars > 0)
-    disc = dict(units="xy", offset_transform=ax.transData, angles=0.0)
-    d_obj = 2 * layout.object_radius_m
-    objects = EllipseCollection(d_obj, d_obj, offsets=layout.objects, fc="#8b1a1a", **disc)
-    trails = LineCollection([], linewidths=1.5)
-    bodies = EllipseCollection(2 * radius, 2 * radius, offsets=xy[0], ec="black", lw=0.6, **disc)
-    ticks = LineCollection([], colors="black", linewidths=1.2)
-    d_car = 2 * config.layout.car_radius_m
-    car_discs = EllipseCollection(d_car, d_car, offsets=car_xy[0], fc=CAR_COLOUR, **disc)
-    for artist in (objects, trails, bodies, ticks, car_discs):
-        ax.add_collection(artist)
-    handles = [
-        Line2D([], [], ls="", marker="o", ms=8, mfc=c, mec="black", label=n)
-        for n, c in zip(STATE_NAMES, STATE_COLOURS, strict=True)
-    ]
-    if n_cars:
-        handles.append(Line2D([], [], ls="", marker="o", ms=8, mfc=CAR_COLOUR, label="car"))
-    ax.legend(
-        handles=handles,
-        loc="lower center",
-        bbox_to_anchor=(0.5, 0.99),
-        ncol=len(handles),
-        fontsize=8,
-        frameon=False,
-    )
+    objects, trails, bodies, ticks, car_discs = _moving_artists(ax, layout, config, xy, car_xy)
     title = fig.suptitle("", y=0.985, fontsize=10)
     name = f"{config.algorithm.upper()} | {config.env} | {n_r} robots | seed {config.seed}"
 

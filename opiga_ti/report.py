@@ -229,37 +229,7 @@ def render_report(
             intro = intro.drop(columns="preset")
             out.append("The manifests do not record a preset name; trials and duration show it.\n")
         out.append(md_table(intro) + "\n")
-    sat = saturation(tables)
-    if not sat.empty:
-        all_share = (sat["all_collected"] * sat["trials"]).sum() / sat["trials"].sum()
-        per = ", ".join(
-            f"{r.experiment} {100 * r.all_collected:.0f} %" for r in sat.itertuples(index=False)
-        )
-        found = (
-            f"In {100 * all_share:.1f} % of all {int(sat['trials'].sum())} trials every object "
-            f"was delivered to the nest before the trial ended ({per}); the paper's Webots robots "
-            "delivered about 2 of 20 objects in 600 s. "
-        )
-        if all_share >= 0.5:
-            found += (
-                "`collected` (the paper's metric) therefore saturates and hardly separates "
-                "algorithms; every comparison also shows `time_to_half_s`, the time until half "
-                "of the objects were delivered (lower is better; a trial that never got there "
-                "is counted at its duration)."
-            )
-        else:
-            found += (
-                "`collected` (the paper's metric) does not saturate here and is the verdict to "
-                "read; `time_to_half_s` is shown too (a trial that never delivered half of its "
-                "objects is counted at its duration, so it ties where few do)."
-            )
-        out.append(
-            "## Saturation of the paper's metric\n\n"
-            + found
-            + "\n\n"
-            + md_table(sat.rename(columns=_SAT_TITLES))
-            + "\n"
-        )
+    out += _saturation_section(tables)
     if skipped:
         out.append("## Not built\n")
         out += [f"- **{k}**: {v}" for k, v in skipped.items()]
@@ -291,8 +261,52 @@ def render_report(
     out.append("### Evidence\n")
     out.append(md_table(agree) + "\n")
     if sensitivity is not None and not sensitivity.empty:
-        out.append("## Sensitivity: which findings depend on how often robots find things\n")
-        out.append(
+        out.append(_sensitivity_section(sensitivity))
+    out += list(sections)
+    return "\n".join(out)
+
+
+def _saturation_section(tables) -> list[str]:
+    """The section on how often every object was delivered (empty without trials)."""
+    sat = saturation(tables)
+    if sat.empty:
+        return []
+    all_share = (sat["all_collected"] * sat["trials"]).sum() / sat["trials"].sum()
+    per = ", ".join(
+        f"{r.experiment} {100 * r.all_collected:.0f} %" for r in sat.itertuples(index=False)
+    )
+    found = (
+        f"In {100 * all_share:.1f} % of all {int(sat['trials'].sum())} trials every object "
+        f"was delivered to the nest before the trial ended ({per}); the paper's Webots robots "
+        "delivered about 2 of 20 objects in 600 s. "
+    )
+    if all_share >= 0.5:
+        found += (
+            "`collected` (the paper's metric) therefore saturates and hardly separates "
+            "algorithms; every comparison also shows `time_to_half_s`, the time until half "
+            "of the objects were delivered (lower is better; a trial that never got there "
+            "is counted at its duration)."
+        )
+    else:
+        found += (
+            "`collected` (the paper's metric) does not saturate here and is the verdict to "
+            "read; `time_to_half_s` is shown too (a trial that never delivered half of its "
+            "objects is counted at its duration, so it ties where few do)."
+        )
+    return [
+        "## Saturation of the paper's metric\n\n"
+        + found
+        + "\n\n"
+        + md_table(sat.rename(columns=_SAT_TITLES))
+        + "\n"
+    ]
+
+
+def _sensitivity_section(sensitivity) -> str:
+    """The sensitivity section: each claim's effect at each recognition rate."""
+    return "\n".join(
+        [
+            "## Sensitivity: which findings depend on how often robots find things\n",
             "The comparison grid at each recognition rate (per s) of the `sensitivity` "
             "experiment, with the same trial seeds at every rate. Each cell: the claim's "
             "effect on objects collected (a difference of means; see `claim_effects`), its "
@@ -300,8 +314,7 @@ def render_report(
             "(holds), on the other side (fails) or across it (inconclusive); the population "
             "claims are differences of differences (OPI-GA minus the best other, at 15 minus "
             "at 5 robots), and the PL claim is a TOST equivalence test (holds when the 90 % "
-            f"interval lies within +-{EQUIVALENCE_MARGIN:.0%} of LAS's mean).\n"
-        )
-        out.append(sensitivity_markdown(sensitivity) + "\n")
-    out += list(sections)
-    return "\n".join(out)
+            f"interval lies within +-{EQUIVALENCE_MARGIN:.0%} of LAS's mean).\n",
+            sensitivity_markdown(sensitivity) + "\n",
+        ]
+    )

@@ -261,6 +261,28 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     world.rid.from_numpy(rid)
 
 
+def _checked_layouts(config: SimConfig, layouts, layout_index) -> np.ndarray:
+    """(n_trials,) int32 each trial's index into `layouts` (default: the only one, or one
+    per trial); ConfigError where the layouts cannot be batched together."""
+    if layout_index is None:
+        if len(layouts) not in (1, config.n_trials):
+            raise ConfigError(f"give 1 or {config.n_trials} layouts, not {len(layouts)}")
+        layout_index = np.arange(config.n_trials) if len(layouts) > 1 else np.zeros(config.n_trials)
+    layout_index = np.asarray(layout_index, dtype=np.int32)
+    if layout_index.shape != (config.n_trials,) or not (0 <= layout_index).all():
+        raise ConfigError("layout_index must give one layout per trial")
+    if layout_index.max() >= len(layouts):
+        raise ConfigError("layout_index refers to a layout that was not given")
+    # One nest each: the kernels read it from the parameters, so it must be shared.
+    shared = (lambda lay: lay.nest_xy) if max(len(lay.nests) for lay in layouts) == 1 else None
+    keys = {(lay.side_m, lay.nest_radius_m, shared and shared(lay)) for lay in layouts}
+    if len(keys) > 1:
+        raise ConfigError("layouts batched together must share arena side and nest")
+    if config.layout.cars and any(len(lay.lanes) == 0 for lay in layouts):
+        raise ConfigError("layout.cars needs a city: only the urban environment has streets")
+    return layout_index
+
+
 def prepare(
     config: SimConfig,
     *,
@@ -296,22 +318,7 @@ def prepare(
     controller = controllers.get(config.algorithm)(config)
     if layouts is None:
         layouts = make_layouts(config, seeds)
-    if layout_index is None:
-        if len(layouts) not in (1, config.n_trials):
-            raise ConfigError(f"give 1 or {config.n_trials} layouts, not {len(layouts)}")
-        layout_index = np.arange(config.n_trials) if len(layouts) > 1 else np.zeros(config.n_trials)
-    layout_index = np.asarray(layout_index, dtype=np.int32)
-    if layout_index.shape != (config.n_trials,) or not (0 <= layout_index).all():
-        raise ConfigError("layout_index must give one layout per trial")
-    if layout_index.max() >= len(layouts):
-        raise ConfigError("layout_index refers to a layout that was not given")
-    # One nest each: the kernels read it from the parameters, so it must be shared.
-    shared = (lambda lay: lay.nest_xy) if max(len(lay.nests) for lay in layouts) == 1 else None
-    keys = {(lay.side_m, lay.nest_radius_m, shared and shared(lay)) for lay in layouts}
-    if len(keys) > 1:
-        raise ConfigError("layouts batched together must share arena side and nest")
-    if config.layout.cars and any(len(lay.lanes) == 0 for lay in layouts):
-        raise ConfigError("layout.cars needs a city: only the urban environment has streets")
+    layout_index = _checked_layouts(config, layouts, layout_index)
     closing = (config.robot.top_speed_mps + config.layout.car_speed_mps) * config.dt_s
     if config.layout.cars and config.robot.sensor_range_m <= closing:
         raise ConfigError(
@@ -347,6 +354,105 @@ def prepare(
     _fill_params(world, config, layouts[0], scene, controller)
     controller.start(batch, initial_state)
     return batch, controller
+
+
+def _sync_steps(config: SimConfig, controller_sync: set, reorder: bool, progress: bool):
+    """The steps the run loop stops at, increasing, the last `n_steps`: the controller's
+    syncs, trace frames, progress callbacks and (spatial runs) robot reorders."""
+    n_steps, k = config.n_steps, config.trace_every
+    sync = set(controller_sync)
+    if k:
+        sync |= set(range(k, n_steps, k))
+    if progress:
+        sync |= set(range(PROGRESS_EVERY, n_steps, PROGRESS_EVERY))
+    if reorder:
+        sync |= set(range(config.reorder_every, n_steps, config.reorder_every))
+    return sorted(s for s in sync if 0 < s < n_steps) + [n_steps]
+
+
+def _run_loop(batch: Batch, controller, schedule: str, progress, ablate: int):
+    """Step `batch` to its end, stopping at `_sync_steps` for the controller, trace
+    frames, progress and reorders. Returns (robot frames, car frames, timing: kernel_s,
+    total_s, cpu_s in seconds)."""
+    world, config = batch.world, batch.config
+    n_steps = config.n_steps
+    ctrl = controller.kernel
+    trial_every = controller.trial_every()
+    controller_sync = set(controller.sync_steps(n_steps))
+    k = config.trace_every
+    reorder = world.spatial and schedule == "per_step" and config.reorder_every > 0
+    sync = _sync_steps(config, controller_sync, reorder, progress is not None)
+    frames, car_frames = [], []
+
+    def capture(step):
+        dirv = batch.get("dirv")
+        frames.append(
+            (step, batch.get("pos"), np.arctan2(dirv[..., 1], dirv[..., 0]), batch.get("state"))
+        )
+        if world.has_cars:
+            pos = world.car_pos.to_numpy()[: batch.n_trials, : config.layout.cars]
+            car_frames.append((step, pos))
+
+    kernel_s = 0.0
+    t_start = time.perf_counter()
+    cpu_start = time.process_time()
+    if k:
+        capture(0)
+    s0 = 0
+    for s1 in sync:
+        t0 = time.perf_counter()
+        if schedule == "fused":
+            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, ctrl, ablate)
+        else:
+            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, ctrl, trial_every, ablate)
+        kernels.backend.ti.sync()
+        kernel_s += time.perf_counter() - t0
+        if progress is not None:
+            progress((s1 - s0) * batch.n_trials * batch.n_robots)
+        if s1 < n_steps:
+            if reorder and s1 % config.reorder_every == 0:
+                batch.reorder(batch.robot_cell_m)
+            if k and s1 % k == 0:
+                capture(s1)
+            if s1 in controller_sync:
+                controller.on_sync(batch, s1)
+                if world.has_cars:  # speeds may have changed: robots recount (traffic.py)
+                    world.car_far.fill(0)
+        s0 = s1
+    if k:
+        capture(n_steps)
+    controller.finish(batch, n_steps)
+    total_s = time.perf_counter() - t_start
+    cpu_s = time.process_time() - cpu_start
+    return frames, car_frames, {"kernel_s": kernel_s, "total_s": total_s, "cpu_s": cpu_s}
+
+
+def _result(batch: Batch, controller, schedule: str, frames, car_frames, timing) -> SimResult:
+    """The finished run's `SimResult`."""
+    config, layouts = batch.config, batch.layouts
+    robots = robot_table(batch, config)
+    trials = trial_table(robots, batch, config, layouts)
+    return SimResult(
+        trials=trials,
+        robots=robots,
+        generations=controller.log(),
+        trace=trace_table(frames, batch) if frames else None,
+        objects=object_table(batch, layouts),
+        end_state=controller.export_state(batch),
+        layouts=layouts,
+        cars=car_table(car_frames, batch) if car_frames else None,
+        config=config,
+        timing={
+            "kernel_s": timing["kernel_s"],
+            "python_s": timing["total_s"] - timing["kernel_s"],
+            "total_s": timing["total_s"],
+            "cpu_s": timing["cpu_s"],
+            "robot_steps": batch.n_trials * batch.n_robots * config.n_steps,
+            "schedule": schedule,
+            "world_bytes": batch.world.nbytes(),  # the fields of the world this run used
+            "detection_bytes": batch.world.nbytes(kernels.DETECTION_STATE),
+        },
+    )
 
 
 def simulate(
@@ -402,88 +508,6 @@ def simulate(
         layout_index=layout_index,
         learning_time_s=learning_time_s,
     )
-    world, layouts = batch.world, batch.layouts
-    n_steps = config.n_steps
     schedule = resolve_schedule(config, arch)
-    ctrl = controller.kernel
-    trial_every = controller.trial_every()
-    controller_sync = set(controller.sync_steps(n_steps))
-    sync = set(controller_sync)
-    k = config.trace_every
-    if k:
-        sync |= set(range(k, n_steps, k))
-    if progress is not None:
-        sync |= set(range(PROGRESS_EVERY, n_steps, PROGRESS_EVERY))
-    reorder = world.spatial and schedule == "per_step" and config.reorder_every > 0
-    if reorder:
-        sync |= set(range(config.reorder_every, n_steps, config.reorder_every))
-    sync = sorted(s for s in sync if 0 < s < n_steps) + [n_steps]
-    frames, car_frames = [], []
-
-    def capture(step):
-        dirv = batch.get("dirv")
-        frames.append(
-            (step, batch.get("pos"), np.arctan2(dirv[..., 1], dirv[..., 0]), batch.get("state"))
-        )
-        if world.has_cars:
-            pos = world.car_pos.to_numpy()[: batch.n_trials, : config.layout.cars]
-            car_frames.append((step, pos))
-
-    kernel_s = 0.0
-    t_start = time.perf_counter()
-    cpu_start = time.process_time()
-    if k:
-        capture(0)
-    s0 = 0
-    for s1 in sync:
-        t0 = time.perf_counter()
-        if schedule == "fused":
-            world.run_fused(s0, s1, batch.n_trials, batch.n_robots, ctrl, ablate)
-        else:
-            world.run_per_step(s0, s1, batch.n_trials, batch.n_robots, ctrl, trial_every, ablate)
-        kernels.backend.ti.sync()
-        kernel_s += time.perf_counter() - t0
-        if progress is not None:
-            progress((s1 - s0) * batch.n_trials * batch.n_robots)
-        if s1 < n_steps:
-            if reorder and s1 % config.reorder_every == 0:
-                batch.reorder(batch.robot_cell_m)
-            if k and s1 % k == 0:
-                capture(s1)
-            if s1 in controller_sync:
-                controller.on_sync(batch, s1)
-                if world.has_cars:  # speeds may have changed: robots recount (traffic.py)
-                    world.car_far.fill(0)
-        s0 = s1
-    if k:
-        capture(n_steps)
-    controller.finish(batch, n_steps)
-    total_s = time.perf_counter() - t_start
-    cpu_s = time.process_time() - cpu_start
-
-    robots = robot_table(batch, config)
-    trials = trial_table(robots, batch, config, layouts)
-    if world.has_cars:
-        stopped = world.car_stopped.to_numpy()[: batch.n_trials, : config.layout.cars]
-        trials["car_stop_s"] = stopped.sum(axis=1) * config.dt_s
-    return SimResult(
-        trials=trials,
-        robots=robots,
-        generations=controller.log(),
-        trace=trace_table(frames, batch) if frames else None,
-        objects=object_table(batch, layouts),
-        end_state=controller.export_state(batch),
-        layouts=layouts,
-        cars=car_table(car_frames, batch) if car_frames else None,
-        config=config,
-        timing={
-            "kernel_s": kernel_s,
-            "python_s": total_s - kernel_s,
-            "total_s": total_s,
-            "cpu_s": cpu_s,
-            "robot_steps": batch.n_trials * batch.n_robots * n_steps,
-            "schedule": schedule,
-            "world_bytes": batch.world.nbytes(),  # the fields of the world this run used
-            "detection_bytes": batch.world.nbytes(kernels.DETECTION_STATE),
-        },
-    )
+    frames, car_frames, timing = _run_loop(batch, controller, schedule, progress, ablate)
+    return _result(batch, controller, schedule, frames, car_frames, timing)

@@ -30,6 +30,9 @@ def robot_table(batch: Batch, config: SimConfig) -> pd.DataFrame:
 
 
 def trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) -> pd.DataFrame:
+    """One row per trial: its seed and labels, totals of `robots`, the objects taken and
+    delivered over time, the time to half the objects (s) and, with cars, the seconds
+    cars stood still (`car_stop_s`)."""
     per = robots.groupby("trial")[
         ["collected", "pickups", "collisions", "encounters", "carrying"]
     ].sum()
@@ -46,7 +49,7 @@ def trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) 
     }
     half_rank = np.maximum(np.ceil(n_obj / 2).astype(int) - 1, 0)
     half = np.sort(drop_s, axis=1)[np.arange(batch.n_trials), half_rank]
-    return pd.DataFrame(
+    table = pd.DataFrame(
         {
             "trial": np.arange(batch.n_trials),
             "seed": batch.seeds.astype(np.int64),
@@ -68,6 +71,10 @@ def trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) 
             "time_to_half_s": np.where(np.isfinite(half), half, np.nan),
         }
     )
+    if batch.world.has_cars:
+        stopped = batch.world.car_stopped.to_numpy()[: batch.n_trials, : config.layout.cars]
+        table["car_stop_s"] = stopped.sum(axis=1) * config.dt_s
+    return table
 
 
 def trace_table(frames, batch: Batch) -> pd.DataFrame:

@@ -128,6 +128,22 @@ def start_cars(
         raise ConfigError(
             f"{C} cars do not fit the city's lanes at {need:.3f} m apart; use fewer or smaller"
         )
+    s = _clear_arc_lengths(lanes, lane, rank, on_lane, need, seeds, robots, clear_m)
+    direction = np.where(uniform(seeds[:, None], 0, lane, S_CAR_DIRECTION) < 0.5, 1, -1)
+    return {
+        "lane": lane.astype(np.int32),
+        "s": s,
+        "direction": direction.astype(np.int32),
+        "ahead": cars_ahead(lane, s, direction, per).astype(np.int32),
+    }
+
+
+def _clear_arc_lengths(lanes, lane, rank, on_lane, need, seeds, robots, clear_m):
+    """(T, C) each car's start arc length (m) on its lane: evenly spaced from a seeded
+    offset, slid off the robots' starts (`start_cars`)."""
+    T, C = lane.shape  # noqa: N806
+    R = len(lanes)  # noqa: N806
+    per = perimeters(lanes)
     # Evenly spaced from a seeded offset; a car that would sit on a robot's start slides
     # along the lane, nearest first, within half the slack of its slot (so it keeps order
     # and spacing); a lane with a car that finds no place draws a new offset.
@@ -163,10 +179,15 @@ def start_cars(
             break
     if todo.any():
         raise ConfigError(f"no start for {C} cars keeps them {clear_m:g} m from the robots' starts")
-    direction = np.where(uniform(seeds[:, None], 0, lane, S_CAR_DIRECTION) < 0.5, 1, -1)
-    # The car ahead: on the same lane, the next in the lane's direction (cars keep order):
-    # sort each trial's cars by (lane, s along the direction), then each points to the
-    # next in its lane's run, the last to the first.
+    return s
+
+
+def cars_ahead(lane: np.ndarray, s: np.ndarray, direction: np.ndarray, per: np.ndarray):
+    """(T, C) index of the car ahead of each: on the same lane, the next in the lane's
+    direction (cars keep order); itself when alone. Each trial's cars are sorted by (lane,
+    arc length `s` along the direction); each points to the next in its lane's run, the
+    last to the first. `per`: (R,) lane perimeters (m)."""
+    T, C = lane.shape  # noqa: N806
     key = np.argsort(lane * 4.0 * per.max(initial=1.0) + s * direction, axis=1, kind="stable")
     lane_sorted = np.take_along_axis(lane, key, axis=1)
     nxt = np.roll(key, -1, axis=1)
@@ -178,9 +199,4 @@ def start_cars(
     target = np.where(last, np.take_along_axis(key, run_start, axis=1), nxt)
     ahead = np.empty((T, C), dtype=np.int64)
     np.put_along_axis(ahead, key, target, axis=1)
-    return {
-        "lane": lane.astype(np.int32),
-        "s": s,
-        "direction": direction.astype(np.int32),
-        "ahead": ahead.astype(np.int32),
-    }
+    return ahead
