@@ -46,3 +46,29 @@ def spiral():
     """The spiral controller registered from examples/spiral_search.py; its name."""
     load_plugin(str(SPIRAL))
     return "spiral"
+
+
+# The files that take longest (a `--durations` list on the 2-core machine, slowest first):
+# they start first, so that the two workers of `-n 2 --dist loadfile` finish together
+# rather than one waiting on a long file handed out last. Within a file the order stays.
+LONGEST_FIRST = (
+    "test_scale.py",
+    "test_world.py",
+    "test_distributed.py",
+    "test_run_folder.py",
+    "test_future_work.py",
+    "test_baselines.py",
+    "test_sweep.py",
+    "test_collective_fitness.py",
+    "test_headings.py",
+    "test_bench.py",
+    "test_compile_settings.py",
+    "test_figures.py",
+    "test_model_family.py",
+    "test_tutorial.py",
+)
+
+
+def pytest_collection_modifyitems(items):
+    rank = {name: k for k, name in enumerate(LONGEST_FIRST)}
+    items.sort(key=lambda item: rank.get(item.path.name, len(rank)))
