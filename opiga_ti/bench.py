@@ -40,6 +40,7 @@ from .cli import (
     add_alias,
     add_arch_option,
     add_plugin_option,
+    add_profile_option,
     add_progress_option,
     check_arch,
     check_output,
@@ -52,7 +53,7 @@ from .config import SimConfig
 from .experiments import scaled_layout
 from .kernels import codes
 from .layouts import LayoutSpec
-from .regimes import REGIMES, check_regime, in_regime
+from .regimes import REGIMES, in_regime
 from .simulator import simulate
 
 PHASES = {
@@ -230,11 +231,7 @@ def build_parser():
         help="regimes of the paper-regime rows, comma-separated; the traffic, breakdown and "
         "scaling rows run in the first",
     )
-    p.add_argument(
-        "--profile",
-        metavar="FILE.toml",
-        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
-    )
+    add_profile_option(p)
     add_plugin_option(p)
     add_progress_option(p)
     return p
@@ -268,7 +265,7 @@ def _checked_args(argv):
         args.trials, args.duration, args.repeat = 50, 10.0, 1
     if args.trials <= 0 or args.duration <= 0 or args.repeat <= 0:
         fail("--trials, --duration and --repeat must be positive")
-    args.regimes = [check_regime(r.strip()) for r in args.regime.split(",")]
+    args.regimes = [r.strip() for r in args.regime.split(",")]  # each checked by choices=
     args.populations = scaling_populations(args.scaling)
     if args.populations and args.scaling_steps <= 0:
         fail("--scaling-steps must be positive")

@@ -38,7 +38,7 @@ from .cli import (
     run_cli,
 )
 from .config import SimConfig
-from .regimes import KNOBS, PROFILES, REGIMES, check_regime
+from .regimes import KNOBS, PROFILES, REGIMES
 from .rng import string_key, trial_seeds
 from .simulator import simulate
 from .sweep import git_revision
@@ -222,7 +222,6 @@ def check_bracket(knob: str, bracket) -> tuple[float, float]:
 
 def main(argv=None) -> int:
     args = parse_args(argv)
-    check_regime(args.regime)
     check_arch(args.arch)
     for name in ("trials", "check_trials"):
         if getattr(args, name) < 1:

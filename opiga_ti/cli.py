@@ -101,6 +101,15 @@ def add_arch_option(parser) -> None:
     )
 
 
+def add_profile_option(parser) -> None:
+    """`--profile FILE.toml`: the paper regime's profile (`opiga_ti.regimes.load_profile`)."""
+    parser.add_argument(
+        "--profile",
+        metavar="FILE.toml",
+        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
+    )
+
+
 def add_plugin_option(parser) -> None:
     """`--plugin` (repeatable): modules that register controllers (`load_plugins`)."""
     parser.add_argument(

@@ -26,7 +26,7 @@ from . import cli
 from .config import SimConfig, steps
 from .errors import ConfigError
 from .layouts import Layout, LayoutSpec
-from .regimes import REGIMES, check_regime, in_regime
+from .regimes import REGIMES, in_regime
 from .simulator import simulate
 
 FRAME_S = 0.32  # default simulated seconds between frames
@@ -255,11 +255,7 @@ def build_parser():
         choices=REGIMES,
         help="compass headings and the calibrated detection knob, or the model as built",
     )
-    p.add_argument(
-        "--profile",
-        metavar="FILE.toml",
-        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
-    )
+    cli.add_profile_option(p)
     cli.add_arch_option(p)
     cli.add_extension_options(p)
     cli.add_progress_option(p)
@@ -274,7 +270,6 @@ def main(argv=None) -> int:
         cli.fail("render takes one --layout")
     _, layout_envs = cli.load_extensions(a)
     a.env = layout_envs[0] if layout_envs else a.env
-    check_regime(a.regime)
     if a.trace_every is not None and a.trace_every <= 0:
         cli.fail(f"--trace-every must be positive, got {a.trace_every}")  # 0: "derive it"
     config = SimConfig(

@@ -28,6 +28,7 @@ from .chunks import assemble, load_start_state, plan_chunks, run_chunk, write_ch
 from .cli import (
     add_arch_option,
     add_extension_options,
+    add_profile_option,
     add_progress_option,
     check_arch,
     check_output,
@@ -254,11 +255,7 @@ def build_parser():
         help="compass headings and the calibrated detection knob, or the model as built "
         "(default: paper for the paper preset, ideal for quick)",
     )
-    p.add_argument(
-        "--profile",
-        metavar="FILE.toml",
-        help="the paper regime's profile (default: the shipped opiga_ti/profiles/paper.toml)",
-    )
+    add_profile_option(p)
     p.add_argument(
         "--trials", type=int, metavar="N", help="trials per grid cell, for every experiment"
     )
@@ -461,8 +458,6 @@ def main(argv=None) -> int:
             print(f"{name:<15} {exp.paper:<15} {cells} {trials:>5} trials  {exp.description}")
         return 0
     check_arch(args.arch)
-    if args.trials is not None and args.trials <= 0:
-        fail(f"--trials must be positive, got {args.trials}")
     shard = _shard(args.shard)
     if args.workers is not None and args.workers <= 0:
         fail(f"--workers must be a positive integer, got {args.workers}")

@@ -121,19 +121,25 @@ def test_a_bad_plugin_is_one_error_line(tmp_path):
         assert message in out.stderr
 
 
-@pytest.mark.slow
-def test_an_experiment_registered_from_outside_runs(spiral, tmp_path, monkeypatch):
-    """An experiment is one spec: its grid (here the spiral alone in RN), figures, claims."""
+def _sweep_the_spiral_alone(name: str, out, monkeypatch):
+    """Register an experiment `name` (the spiral alone in RN: 4 robots, 2 trials of 5 s)
+    and sweep it into `out` with the quick preset, no figures."""
     from opiga_ti import experiments
 
     def cells(grid):
-        return [grid.cell("spiral-rn", "spiral", "rn", 4, 2, duration_s=5.0)]
+        return [grid.cell(name, "spiral", "rn", 4, 2, duration_s=5.0)]
 
-    spec = experiments.ExperimentSpec("spiral-rn", "beyond paper", "the spiral in RN", cells)
-    monkeypatch.setitem(experiments.REGISTRY, "spiral-rn", spec)
-    out = tmp_path / "run"
-    args = ["--experiment", "spiral-rn", "--preset", "quick", "--out", str(out), "--no-progress"]
+    spec = experiments.ExperimentSpec(name, "beyond paper", "the spiral in RN", cells)
+    monkeypatch.setitem(experiments.REGISTRY, name, spec)
+    args = ["--experiment", name, "--preset", "quick", "--out", str(out), "--no-progress"]
     assert sweep.main([*args, "--no-figures"]) == 0
+
+
+@pytest.mark.slow
+def test_an_experiment_registered_from_outside_runs(spiral, tmp_path, monkeypatch):
+    """An experiment is one spec: its grid (here the spiral alone in RN), figures, claims."""
+    out = tmp_path / "run"
+    _sweep_the_spiral_alone("spiral-rn", out, monkeypatch)
     trials = pd.read_parquet(out / "spiral-rn" / "trials.parquet")
     assert list(trials.algorithm) == ["spiral", "spiral"] and (trials.duration_s == 5.0).all()
     assert load_run(out).trials["spiral-rn"].equals(trials)
@@ -164,22 +170,14 @@ def test_an_installed_package_registers_through_its_entry_point(monkeypatch):
 
 @pytest.mark.slow
 def test_a_plugin_controllers_generation_log_reaches_the_run_folder(spiral, tmp_path, monkeypatch):
-    from opiga_ti import experiments
     from opiga_ti.controllers import REGISTRY as CONTROLLERS
 
     def log(self):
         return pd.DataFrame({"trial": [0, 1, 1], "robot": [0, 0, 1], "generation": [1, 1, 1]})
 
     monkeypatch.setattr(CONTROLLERS["spiral"], "log", log)
-
-    def cells(grid):
-        return [grid.cell("spiral-log", "spiral", "rn", 4, 2, duration_s=5.0)]
-
-    spec = experiments.ExperimentSpec("spiral-log", "beyond paper", "the spiral's log", cells)
-    monkeypatch.setitem(experiments.REGISTRY, "spiral-log", spec)
     out = tmp_path / "run"
-    args = ["--experiment", "spiral-log", "--preset", "quick", "--out", str(out), "--no-progress"]
-    assert sweep.main([*args, "--no-figures"]) == 0
+    _sweep_the_spiral_alone("spiral-log", out, monkeypatch)
     logged = load_run(out).generations["spiral-log"]
     assert list(logged["robot"]) == [0, 0, 1] and list(logged["trial"]) == [0, 1, 1]
     assert set(logged["algorithm"]) == {"spiral"} and logged["seed"].notna().all()
