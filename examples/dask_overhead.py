@@ -10,8 +10,8 @@ import time
 
 from distributed import Client, LocalCluster
 
-from opiga_ti import sweep
-from opiga_ti.distributed import _task
+from opiga_ti.experiments.distributed import _task
+from opiga_ti.tools import sweep
 
 
 def main() -> None:

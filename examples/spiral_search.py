@@ -24,7 +24,7 @@ from opiga_ti.kernels.controller import FieldSpec, KernelController
 from opiga_ti.kernels.geometry import func_left
 
 from opiga_ti import ConfigError, Controller, register_controller
-from opiga_ti.values import Strict
+from opiga_ti.core.values import Strict
 
 
 @dataclass(frozen=True)

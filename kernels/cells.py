@@ -9,14 +9,8 @@ launch on CPU.
 """
 
 from .backend import ti
-from .codes import (
-    FP_ROBOT_BIN_INV,
-    IP_ROBOT_BINS,
-)
-from .geometry import (
-    _func_bin,
-    _func_block_runs,
-)
+from .codes import FP_ROBOT_BIN_INV, IP_ROBOT_BINS
+from .geometry import _func_bin, _func_block_runs
 from .physics import _func_resolve
 
 

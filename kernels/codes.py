@@ -29,8 +29,8 @@ EV_STRATEGY_END = 32
 EV_RUN_DONE = 64
 EV_ARRIVED = 128
 
-# Random streams: the table is opiga_ti.rng's (the kernels' and the Python side's).
-from ..rng import (  # noqa: E402, F401
+# Random streams: the table is opiga_ti.core.rng's (the kernels' and the Python side's).
+from ..core.rng import (  # noqa: E402, F401
     S_AVOID,
     S_BLOCKED,
     S_CIRCLE_DIR,
@@ -46,7 +46,7 @@ from ..rng import (  # noqa: E402, F401
     S_SIGHTING,
 )
 
-# Float parameters (field `fp`), index -> meaning. Filled by opiga_ti.simulator.
+# Float parameters (field `fp`), index -> meaning. Filled by opiga_ti.sim.simulator.
 FP_DT = 0  # s
 FP_RADIUS = 1  # m
 FP_SENSOR_RANGE = 2  # m, from the body surface

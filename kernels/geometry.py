@@ -13,14 +13,7 @@ Two representations, chosen per world at compile time (`w.spatial`):
 """
 
 from .backend import ti
-from .codes import (
-    FP_CLEAR_CAP,
-    FP_INV_CELL,
-    FP_RECT_BIN_INV,
-    FP_SIDE,
-    IP_GRID_N,
-    IP_RECT_BINS,
-)
+from .codes import FP_CLEAR_CAP, FP_INV_CELL, FP_RECT_BIN_INV, FP_SIDE, IP_GRID_N, IP_RECT_BINS
 
 SQRT_HALF = 0.70710678
 

@@ -96,7 +96,7 @@ def _func_line_of_sight(w: ti.template(), t, lay, p, q):
 @ti.func
 def _func_home_nest(w: ti.template(), lay, p):
     """(index, centre) of the nest a robot at p heads for: the only one, or the one its
-    homing cell names (opiga_ti.geometry.home_grids)."""
+    homing cell names (opiga_ti.world.grids.home_grids)."""
     k = 0
     nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
     if ti.static(w.multi_nest):  # layouts of one world may then have other nests
@@ -110,8 +110,8 @@ def _func_home_nest(w: ti.template(), lay, p):
 @ti.func
 def _func_home_direction(w: ti.template(), lay, p):
     """Unit vector a homing robot follows: straight at its nest without buildings,
-    else the layout's homing grid (opiga_ti.geometry.home_grids; spatial
-    worlds: its byte codes, opiga_ti.geometry.home_direction_codes)."""
+    else the layout's homing grid (opiga_ti.world.grids.home_grids; spatial
+    worlds: its byte codes, opiga_ti.world.grids.home_direction_codes)."""
     _, nest = _func_home_nest(w, lay, p)
     d = (nest - p).normalized()
     if w.has_buildings[lay] == 1:

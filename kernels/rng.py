@@ -1,7 +1,7 @@
 """Counter-based random numbers: a PCG hash chained over (seed, robot, step, stream).
 
 Never `ti.random()`: its per-thread state makes results depend on the thread
-count. `opiga_ti.rng` holds the bit-identical numpy twin.
+count. `opiga_ti.core.rng` holds the bit-identical numpy twin.
 """
 
 from .backend import ti

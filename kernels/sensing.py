@@ -26,11 +26,7 @@ from .codes import (
     IP_COLLISION_SENSE,
     IP_ENCOUNTERS_ON,
 )
-from .geometry import (
-    _func_clearance,
-    _func_ray_circle,
-    _func_trace_static,
-)
+from .geometry import _func_clearance, _func_ray_circle, _func_trace_static
 from .traffic import _func_rays, _func_sense_cars
 
 

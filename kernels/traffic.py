@@ -1,4 +1,4 @@
-"""Cars (opiga_ti.traffic): their step, and what robots sense of them.
+"""Cars (opiga_ti.world.lanes): their step, and what robots sense of them.
 
 Once per trial at the start of every step, before any robot senses, `_func_cars_step`
 moves each car `FP_CAR_STEP` along its lane unless that would bring it within
@@ -44,7 +44,7 @@ from .geometry import SQRT_HALF, _func_bin, _func_block_runs, _func_ray_circle, 
 @ti.func
 def _func_lane_point(w: ti.template(), lay, lane, s):
     """Position (m) at arc length s (m, in [0, perimeter)) on a lane, counter-clockwise
-    from its lower left corner (opiga_ti.traffic.lane_point)."""
+    from its lower left corner (opiga_ti.world.lanes.lane_point)."""
     r = w.lane[lay, lane]
     wd = r[2] - r[0]
     ht = r[3] - r[1]

@@ -7,13 +7,12 @@ strategy by subclassing `Controller` and decorating it with `register_controller
 input raises `ConfigError`. Whole experiments run through `opiga_ti.sweep.run`.
 """
 
-__version__ = "0.1.0"
-
-from .config import SimConfig  # noqa: E402
-from .controllers import Controller, register_controller  # noqa: E402
-from .errors import ConfigError  # noqa: E402
-from .regimes import in_regime  # noqa: E402
-from .simulator import SimResult, simulate  # noqa: E402
+from .config.regimes import in_regime
+from .config.sim import SimConfig
+from .controllers import Controller, register_controller
+from .core.errors import ConfigError
+from .core.version import __version__
+from .sim.simulator import SimResult, simulate
 
 __all__ = [
     "ConfigError",

@@ -7,7 +7,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-from .cli import EXIT_USAGE, run_cli
+from .tools.cli import EXIT_USAGE, run_cli
 
 COMMANDS = {
     "sweep": "run the paper's experiments and beyond (a run folder of tables and figures)",
@@ -15,6 +15,14 @@ COMMANDS = {
     "render": "an animated trace of one trial (GIF or MP4)",
     "bench": "throughput benchmarks (robot-steps per second, scaling rows)",
     "calibrate": "fit the paper regime's detection knob to Table 2 (a profile file)",
+}
+# Where each command's `main` and `build_parser` live.
+MODULES = {
+    "sweep": "opiga_ti.tools.sweep",
+    "figures": "opiga_ti.figures.build",
+    "render": "opiga_ti.tools.render",
+    "bench": "opiga_ti.tools.bench",
+    "calibrate": "opiga_ti.tools.calibrate",
 }
 
 
@@ -36,7 +44,7 @@ def usage() -> str:
 def main(argv=None) -> int:
     """Run `argv`'s command (argv without the program name; default ``sys.argv[1:]``);
     returns its exit status."""
-    from . import __version__
+    from .core.version import __version__
 
     argv = sys.argv[1:] if argv is None else list(argv)
     if not argv or argv[0] in ("-h", "--help"):
@@ -51,7 +59,7 @@ def main(argv=None) -> int:
             f"error: unknown command {name!r}; choose from {', '.join(COMMANDS)}", file=sys.stderr
         )
         return EXIT_USAGE
-    command = importlib.import_module(f"{__package__}.{name}")
+    command = importlib.import_module(MODULES[name])
     return run_cli(command.main, rest)
 
 

@@ -3,7 +3,7 @@
 import numpy as np
 
 from opiga_ti import SimConfig
-from opiga_ti.geometry import distance_to_obstacles
+from opiga_ti.world.grids import distance_to_obstacles
 
 
 def small(**kw) -> SimConfig:
@@ -72,7 +72,7 @@ def ray_to_disc(origin, direction, centre, radius, max_dist) -> float:
 def small_comparison(folder, algorithms, trials, *flags):
     """Run the quick comparison at population 5 into folder/run with `flags` (a plugin, a
     layout); returns the run folder."""
-    from opiga_ti import sweep
+    from opiga_ti.tools import sweep
 
     config = folder / "small.toml"
     names = ", ".join(f'"{a}"' for a in algorithms)

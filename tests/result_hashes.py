@@ -32,7 +32,7 @@ TIMING_COLUMNS = ("kernel_s", "python_s", "total_s", "cpu_s", "throughput_robot_
 def check_configs():
     """{name: SimConfig} of the check configs."""
     from opiga_ti import SimConfig
-    from opiga_ti.regimes import PROFILES, in_regime
+    from opiga_ti.config.regimes import PROFILES, in_regime
 
     first = PROFILES / "paper-per-second.toml"
     configs = {}

@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from opiga_ti import ConfigError, SimConfig, environments, simulate
-from opiga_ti.cli import run_cli
+from opiga_ti import ConfigError, SimConfig, simulate
 from opiga_ti.controllers import BUILT_IN, REGISTRY
-from opiga_ti.layouts import Layout
+from opiga_ti.tools.cli import run_cli
+from opiga_ti.world import environments
+from opiga_ti.world.layouts import Layout
 
 TABLE = Path(__file__).resolve().parents[1] / "docs" / "bad-inputs.md"
 
@@ -35,7 +36,8 @@ def documented_cases() -> list[tuple[str, str, str]]:
 
 
 def _main(command: str):
-    from opiga_ti import bench, figures, render, sweep
+    from opiga_ti.figures import build as figures
+    from opiga_ti.tools import bench, render, sweep
 
     return {"sweep": sweep.main, "bench": bench.main, "render": render.main}.get(
         command, figures.main

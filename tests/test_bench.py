@@ -5,9 +5,9 @@ import os
 
 import pytest
 
-from opiga_ti.bench import main, scaling_repeats
-from opiga_ti.cli import run_cli
 from opiga_ti.controllers import names
+from opiga_ti.tools.bench import main, scaling_repeats
+from opiga_ti.tools.cli import run_cli
 
 
 @pytest.mark.slow
@@ -45,7 +45,7 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
 
 @pytest.mark.slow
 def test_a_traffic_row_pairs_runs_with_and_without_cars():
-    from opiga_ti.bench import paper_regime, traffic_case
+    from opiga_ti.tools.bench import paper_regime, traffic_case
 
     rec = traffic_case(paper_regime(1.0, 4).replace(algorithm="crw"), 3, "cpu", 2)
     assert rec["case"] == "traffic" and rec["cars"] == 3 and rec["pairs"] == 2
@@ -73,7 +73,7 @@ def test_bench_rejects_bad_scaling_flags_before_running(flags, capsys):
 
 
 def test_a_phase_share_is_the_cpu_time_it_saves_or_none_within_noise():
-    from opiga_ti.bench import phase_share
+    from opiga_ti.tools.bench import phase_share
 
     full = {"cpu_ns_per_robot_step": 100.0, "seconds": 1.0}
     assert phase_share(full, {"cpu_ns_per_robot_step": 75.0, "seconds": 2.0}) == 0.25

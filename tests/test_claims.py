@@ -1,4 +1,4 @@
-"""The paper's claims (opiga_ti.paper) on synthetic trials and generations tables (no
+"""The paper's claims (opiga_ti.analysis.paper) on synthetic trials and generations tables (no
 simulation): each holds on data built to hold it, fails on data built to fail it and is
 inconclusive on equal, noisy data; the intervals against direct computations and scipy."""
 
@@ -9,9 +9,8 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from opiga_ti import paper
-from opiga_ti.experiments import REGISTRY, all_claims
-from opiga_ti.paper import (
+from opiga_ti.analysis import paper
+from opiga_ti.analysis.paper import (
     AGREEMENT_COLUMNS,
     AGREES,
     DISAGREES,
@@ -27,7 +26,14 @@ from opiga_ti.paper import (
     generations_key,
     pmf_kinds,
 )
-from opiga_ti.stats import diff_ci, spearman_ci, tost, welch_combination, wilson_interval
+from opiga_ti.analysis.stats import (
+    diff_ci,
+    spearman_ci,
+    tost,
+    welch_combination,
+    wilson_interval,
+)
+from opiga_ti.experiments.spec import REGISTRY, all_claims
 
 OFFSETS = np.array([-1.0, 0.0, 1.0])
 OTHERS = ("crw", "levy", "las", "scaam")
@@ -472,7 +478,7 @@ def test_every_paper_experiment_registers_its_claims():
 
 
 def test_agreement_rows_carry_effects_on_a_full_synthetic_run(tmp_path):
-    from opiga_ti.runs import load_run
+    from opiga_ti.experiments.runs import load_run
     from tests.test_figures import make_run
 
     data = load_run(make_run(tmp_path / "run", n_trials=4))

@@ -8,6 +8,8 @@ from pathlib import Path
 
 import pytest
 
+from opiga_ti.__main__ import MODULES
+
 DOC = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
 COMMANDS = ("sweep", "figures", "render", "bench", "calibrate")
 HEADING = re.compile(r"^## `python -m opiga_ti\.(\w+)`$")
@@ -46,7 +48,7 @@ def documented() -> dict[str, dict[str, tuple[str, str]]]:
 def parser_flags(command: str) -> dict[str, argparse.Action]:
     """name -> action of every documented option of a command's parser: each option's
     first long flag, each positional's metavar; not --help, --version or hidden aliases."""
-    parser = importlib.import_module(f"opiga_ti.{command}").build_parser()
+    parser = importlib.import_module(MODULES[command]).build_parser()
     flags = {}
     for action in parser._actions:
         if action.help == argparse.SUPPRESS or isinstance(
@@ -100,7 +102,7 @@ def test_defaults_and_choices_match_the_parser(command):
 
 @pytest.mark.parametrize("command", COMMANDS)
 def test_every_flag_has_help(command):
-    parser = importlib.import_module(f"opiga_ti.{command}").build_parser()
+    parser = importlib.import_module(MODULES[command]).build_parser()
     for action in parser._actions:
         assert action.help, f"{command} {action.option_strings or action.dest} has no help"
 

@@ -5,6 +5,8 @@ import sys
 
 import pytest
 
+from opiga_ti.__main__ import MODULES
+
 
 def test_taichis_start_up_banner_stays_off_stdout():
     code = "from opiga_ti import kernels; kernels.init('cpu'); print('only this')"
@@ -15,7 +17,7 @@ def test_taichis_start_up_banner_stays_off_stdout():
 
 def test_a_closed_pipe_ends_the_command_quietly():
     proc = subprocess.Popen(
-        [sys.executable, "-m", "opiga_ti.sweep", "--list"],
+        [sys.executable, "-m", "opiga_ti.tools.sweep", "--list"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
@@ -32,9 +34,9 @@ COMMANDS = ("sweep", "bench", "calibrate", "figures", "render")
 def test_every_command_tells_its_version_and_its_defaults(command, capsys):
     import importlib
 
-    from opiga_ti import __version__
+    from opiga_ti.core.version import __version__
 
-    main = importlib.import_module(f"opiga_ti.{command}").main
+    main = importlib.import_module(MODULES[command]).main
     with pytest.raises(SystemExit) as done:
         main(["--version"])
     assert done.value.code == 0
@@ -48,8 +50,8 @@ def test_every_command_tells_its_version_and_its_defaults(command, capsys):
 
 def _listing(capsys, *flags) -> dict[str, tuple[int, int]]:
     """experiment -> (cells, trials) of `sweep --list` with these flags."""
-    from opiga_ti.cli import run_cli
-    from opiga_ti.sweep import main
+    from opiga_ti.tools.cli import run_cli
+    from opiga_ti.tools.sweep import main
 
     capsys.readouterr()
     assert run_cli(main, ["--list", *flags]) == 0
@@ -76,8 +78,8 @@ def test_the_listing_shows_the_sweep_the_config_file_and_trials_make(tmp_path, c
 
 
 def test_a_bad_config_file_is_refused_by_the_listing_too(tmp_path, capsys):
-    from opiga_ti.cli import run_cli
-    from opiga_ti.sweep import main
+    from opiga_ti.tools.cli import run_cli
+    from opiga_ti.tools.sweep import main
 
     (tmp_path / "bad.toml").write_text("n_robots = 10\n")
     assert run_cli(main, ["--list", "--config", str(tmp_path / "bad.toml")]) == 2
@@ -100,7 +102,8 @@ def _fake_case(config, arch, repeat, ablate=0):
 def test_bench_shows_a_bar_over_its_rows_on_stderr(progress, tmp_path, monkeypatch, capsys):
     import json
 
-    from opiga_ti import bench, controllers
+    from opiga_ti import controllers
+    from opiga_ti.tools import bench
 
     monkeypatch.setattr(bench, "time_case", _fake_case)
     flags = ["--scaling", "1000", "--out", str(tmp_path / "b.json")]
@@ -118,7 +121,8 @@ def test_bench_shows_a_bar_over_its_rows_on_stderr(progress, tmp_path, monkeypat
 
 
 def test_render_and_figures_take_no_progress(tmp_path, monkeypatch):
-    from opiga_ti import figures, render
+    from opiga_ti.figures import build as figures
+    from opiga_ti.tools import render
 
     seen = []
     monkeypatch.setattr(render, "render_trial", lambda *a, **k: seen.append(k["progress"]))
@@ -132,7 +136,7 @@ def test_render_and_figures_take_no_progress(tmp_path, monkeypatch):
 
 
 def test_old_spellings_stay_hidden_aliases():
-    from opiga_ti import bench, render
+    from opiga_ti.tools import bench, render
 
     args = render.build_parser().parse_args(["--every", "7"])
     assert args.trace_every == 7
@@ -155,9 +159,9 @@ def test_old_spellings_stay_hidden_aliases():
 def test_a_value_outside_the_choices_is_the_projects_one_line_error(command, argv, message, capsys):
     import importlib
 
-    from opiga_ti.cli import run_cli
+    from opiga_ti.tools.cli import run_cli
 
-    main = importlib.import_module(f"opiga_ti.{command}").main
+    main = importlib.import_module(MODULES[command]).main
     assert run_cli(main, argv) == 2
     assert capsys.readouterr().err == f"error: {message}\n"
 

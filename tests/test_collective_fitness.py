@@ -11,7 +11,7 @@ from opiga_ti.kernels.backend import ti
 
 from opiga_ti import ConfigError, SimConfig, simulate
 from opiga_ti.controllers.opiga import collective_fitness, collision_term, fitness
-from opiga_ti.simulator import prepare
+from opiga_ti.sim.simulator import prepare
 
 COLLECTIVE = {"fitness": "collective", "learning_time_s": 20.0}
 INDIVIDUAL = {"fitness": "individual", "learning_time_s": 20.0}

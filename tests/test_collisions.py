@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from opiga_ti import SimConfig, simulate
-from opiga_ti.simulator import prepare
+from opiga_ti.sim.simulator import prepare
 
 RADIUS = 0.0704
 DT = 0.032

@@ -11,11 +11,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from opiga_ti import ConfigError, SimConfig, sweep
-from opiga_ti.cli import run_cli
-from opiga_ti.config import RobotConfig
-from opiga_ti.experiments import SweepConfig
-from opiga_ti.layouts import LayoutSpec
+from opiga_ti import ConfigError, SimConfig
+from opiga_ti.config.sim import RobotConfig
+from opiga_ti.experiments.spec import SweepConfig
+from opiga_ti.tools import sweep
+from opiga_ti.tools.cli import run_cli
+from opiga_ti.world.layouts import LayoutSpec
 
 
 def test_numpy_numbers_are_accepted_and_stored_as_python_numbers():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from opiga_ti import SimConfig, simulate
-from opiga_ti.layouts import Layout
+from opiga_ti.world.layouts import Layout
 
 DT = 0.032
 SPEED = 0.4065

@@ -8,8 +8,8 @@ import sys
 import pandas as pd
 import pytest
 
-from opiga_ti.environments import environment_from_file, generate_layout
-from opiga_ti.layouts import Layout
+from opiga_ti.world.environments import environment_from_file, generate_layout
+from opiga_ti.world.layouts import Layout
 
 from .conftest import EXAMPLES
 from .helpers import small_comparison
@@ -61,7 +61,7 @@ def test_a_bad_layout_file_is_one_error_line(tmp_path):
     path = tmp_path / "inside.json"
     path.write_text(json.dumps(bad))
     out = subprocess.run(
-        [sys.executable, "-m", "opiga_ti.sweep", "--layout", str(path), "--list"],
+        [sys.executable, "-m", "opiga_ti.tools.sweep", "--layout", str(path), "--list"],
         capture_output=True, text=True, cwd=ROOT,
     )  # fmt: skip
     assert out.returncode == 2

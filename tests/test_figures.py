@@ -9,14 +9,14 @@ import pandas as pd
 import pytest
 from scipy import stats
 
-from opiga_ti import environments
-from opiga_ti.cli import run_cli
+from opiga_ti.analysis.paper import AGREES, DISAGREES, NOT_TESTED, agreement
+from opiga_ti.analysis.stats import learning_time_table
 from opiga_ti.controllers import BUILT_IN
-from opiga_ti.environments import generate_layout
-from opiga_ti.experiments import all_claims, default_experiments
-from opiga_ti.figures import build_all, main
-from opiga_ti.paper import AGREES, DISAGREES, NOT_TESTED, agreement
-from opiga_ti.stats import learning_time_table
+from opiga_ti.experiments.spec import all_claims, default_experiments
+from opiga_ti.figures.build import build_all, main
+from opiga_ti.tools.cli import run_cli
+from opiga_ti.world import environments
+from opiga_ti.world.environments import generate_layout
 
 EXPERIMENTS = default_experiments()  # the paper's five
 ALGORITHMS = BUILT_IN

@@ -9,14 +9,14 @@ import pytest
 from scipy.spatial import cKDTree
 
 from opiga_ti import SimConfig
-from opiga_ti.arenas import generate
-from opiga_ti.cli import run_cli
-from opiga_ti.errors import ConfigError
-from opiga_ti.figures import build_all
-from opiga_ti.layouts import Layout, LayoutSpec, nearest_nest, rect_distance
-from opiga_ti.simulator import prepare, simulate
-from opiga_ti.sweep import main as sweep_main
-from opiga_ti.traffic import boundary_distance, car_spacing, lane_point, urban_lanes
+from opiga_ti.core.errors import ConfigError
+from opiga_ti.figures.build import build_all
+from opiga_ti.sim.simulator import prepare, simulate
+from opiga_ti.tools.cli import run_cli
+from opiga_ti.tools.sweep import main as sweep_main
+from opiga_ti.world.arenas import generate
+from opiga_ti.world.lanes import boundary_distance, car_spacing, lane_point, urban_lanes
+from opiga_ti.world.layouts import Layout, LayoutSpec, nearest_nest, rect_distance
 
 from . import kernel_harness
 from .helpers import assert_objects_conserved

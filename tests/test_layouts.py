@@ -5,11 +5,11 @@ import json
 import numpy as np
 import pytest
 
-from opiga_ti.environments import PAPER as ENVIRONMENTS
-from opiga_ti.environments import generate_layout
-from opiga_ti.errors import ConfigError
-from opiga_ti.layout_plots import draw_layout, save_layout_png, save_layouts_png
-from opiga_ti.layouts import Layout, LayoutSpec
+from opiga_ti.core.errors import ConfigError
+from opiga_ti.figures.arena import draw_layout, save_layout_png, save_layouts_png
+from opiga_ti.world.environments import PAPER as ENVIRONMENTS
+from opiga_ti.world.environments import generate_layout
+from opiga_ti.world.layouts import Layout, LayoutSpec
 
 SIDES = (2.0, 1.4)  # the paper's arena and the scaled-down one
 SEEDS = (0, 11, 15, 123)

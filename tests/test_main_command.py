@@ -5,8 +5,8 @@ import sys
 
 import pytest
 
-from opiga_ti import __version__
 from opiga_ti.__main__ import COMMANDS, main
+from opiga_ti.core.version import __version__
 
 
 def test_every_command_is_reached_with_its_own_options(capsys):
@@ -43,7 +43,7 @@ def test_the_module_runs_as_a_program():
         [sys.executable, "-m", "opiga_ti", "sweep", "--list"], capture_output=True, text=True
     )
     direct = subprocess.run(
-        [sys.executable, "-m", "opiga_ti.sweep", "--list"], capture_output=True, text=True
+        [sys.executable, "-m", "opiga_ti.tools.sweep", "--list"], capture_output=True, text=True
     )
     assert (
         listed.returncode == 0 and listed.stdout == direct.stdout and "comparison" in listed.stdout

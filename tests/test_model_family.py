@@ -1,4 +1,4 @@
-"""The model-family study (opiga_ti.model_family): its designs, the fit and the screen,
+"""The model-family study (opiga_ti.experiments.model_family): its designs, the fit and the screen,
 the claims per variant and across the family, and, on one tiny study, shared seeds,
 profiles under the run folder, the default variant's verdicts equal to the agreement
 table's, a killed study resuming to identical tables without refitting, and a two-worker
@@ -13,18 +13,19 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from opiga_ti import model_family as mf
-from opiga_ti import runs, sweep
-from opiga_ti.errors import ConfigError
-from opiga_ti.experiments import Grid, all_claims, build, preset, setting_column
-from opiga_ti.paper import (
+from opiga_ti.analysis.paper import (
     AGREEMENT_COLUMNS,
     COMPARISON_CLAIMS,
     ENCOUNTER_CLAIMS,
     GENERALIZATION_CLAIMS,
     agreement,
 )
-from opiga_ti.regimes import in_regime
+from opiga_ti.config.regimes import in_regime
+from opiga_ti.core.errors import ConfigError
+from opiga_ti.experiments import model_family as mf
+from opiga_ti.experiments import runs
+from opiga_ti.experiments.spec import Grid, all_claims, build, preset, setting_column
+from opiga_ti.tools import sweep
 
 
 def _grid(**sweep_values) -> Grid:
@@ -245,7 +246,7 @@ def test_the_study_runs_every_variant_on_the_same_trials(study):
     for _, v in variants.iterrows():
         assert (f"robot.{v['knob']}", v["value"]) in {kv for s in settings for kv in s}
     # The figure, the report section and its tables.
-    from opiga_ti.figures import build_all
+    from opiga_ti.figures.build import build_all
 
     build_all(run)
     assert (run / "figures" / "fig_model_family.png").is_file()

@@ -13,8 +13,8 @@ from opiga_ti.controllers.opiga import (
     mutate,
     pick_mates,
 )
-from opiga_ti.rng import uniform
-from opiga_ti.simulator import prepare
+from opiga_ti.core.rng import uniform
+from opiga_ti.sim.simulator import prepare
 
 from . import kernel_harness as kh
 

@@ -10,7 +10,7 @@ from opiga_ti.kernels import codes, ctrl_opiga
 from opiga_ti.kernels.backend import ti
 
 from opiga_ti import ConfigError, SimConfig
-from opiga_ti.config import OpigaConfig
+from opiga_ti.config.sim import OpigaConfig
 from opiga_ti.controllers.opiga import (
     GENES,
     collective_fitness,
@@ -21,8 +21,8 @@ from opiga_ti.controllers.opiga import (
     gene_speed_mps,
     mutate,
 )
-from opiga_ti.rng import uniform
-from opiga_ti.simulator import prepare
+from opiga_ti.core.rng import uniform
+from opiga_ti.sim.simulator import prepare
 
 from . import kernel_harness as kh
 

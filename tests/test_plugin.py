@@ -10,12 +10,13 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from opiga_ti import SimConfig, simulate, sweep
-from opiga_ti.config import merge, to_dict
+from opiga_ti import SimConfig, simulate
+from opiga_ti.config.sim import merge, to_dict
 from opiga_ti.controllers import REGISTRY, get, names
-from opiga_ti.errors import ConfigError
-from opiga_ti.paper_figures import fig_comparison
-from opiga_ti.runs import load_run
+from opiga_ti.core.errors import ConfigError
+from opiga_ti.experiments.runs import load_run
+from opiga_ti.figures.paper import fig_comparison
+from opiga_ti.tools import sweep
 
 from .conftest import EXAMPLES, SPIRAL
 from .helpers import small_comparison
@@ -113,7 +114,7 @@ def test_a_bad_plugin_is_one_error_line(tmp_path):
         ("no_such_module_xyz", "cannot be imported"),
     ):
         out = subprocess.run(
-            [sys.executable, "-m", "opiga_ti.sweep", "--plugin", spec, "--list"],
+            [sys.executable, "-m", "opiga_ti.tools.sweep", "--plugin", spec, "--list"],
             capture_output=True, text=True, cwd=EXAMPLES.parent,
         )  # fmt: skip
         assert out.returncode == 2
@@ -124,7 +125,7 @@ def test_a_bad_plugin_is_one_error_line(tmp_path):
 def _sweep_the_spiral_alone(name: str, out, monkeypatch):
     """Register an experiment `name` (the spiral alone in RN: 4 robots, 2 trials of 5 s)
     and sweep it into `out` with the quick preset, no figures."""
-    from opiga_ti import experiments
+    from opiga_ti.experiments import spec as experiments
 
     def cells(grid):
         return [grid.cell(name, "spiral", "rn", 4, 2, duration_s=5.0)]

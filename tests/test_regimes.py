@@ -6,9 +6,10 @@ import json
 import numpy as np
 import pytest
 
-from opiga_ti import ConfigError, SimConfig, calibrate, sweep
-from opiga_ti.cli import run_cli
-from opiga_ti.regimes import PROFILE_PATH, PROFILES, in_regime, knob_of, load_profile
+from opiga_ti import ConfigError, SimConfig
+from opiga_ti.config.regimes import PROFILE_PATH, PROFILES, in_regime, knob_of, load_profile
+from opiga_ti.tools import calibrate, sweep
+from opiga_ti.tools.cli import run_cli
 
 
 def test_the_shipped_profile_loads_and_puts_a_config_in_the_paper_regime():
@@ -146,8 +147,8 @@ def test_the_baselines_move_at_opigas_mean_initial_speed():
 def test_simconfig_paper_is_the_config_the_sweep_builds_for_the_paper_regime(preset_name, profile):
     import dataclasses
 
-    from opiga_ti.chunks import plan_chunks
-    from opiga_ti.experiments import build, preset
+    from opiga_ti.experiments.chunks import plan_chunks
+    from opiga_ti.experiments.spec import build, preset
 
     raw, _ = preset(preset_name)  # the preset's fields, before any regime
     fields = {f.name: getattr(raw, f.name) for f in dataclasses.fields(raw)}

@@ -5,9 +5,9 @@ import pytest
 from PIL import Image
 
 from opiga_ti import SimConfig, simulate
-from opiga_ti.cli import run_cli
-from opiga_ti.errors import ConfigError
-from opiga_ti.render import main, n_frames, object_gone_frames, render_trial
+from opiga_ti.core.errors import ConfigError
+from opiga_ti.tools.cli import run_cli
+from opiga_ti.tools.render import main, n_frames, object_gone_frames, render_trial
 
 TINY = SimConfig(env="rn", algorithm="crw", n_robots=3, n_trials=1, duration_s=3.0, seed=0)
 
@@ -58,8 +58,8 @@ def test_too_many_frames_is_refused():
 def test_cars_and_nests_are_drawn_and_move(tmp_path):
     """The GIF of a city with cars and several nests: cars (their colour) in every frame,
     in other places in the last frame than in the first."""
-    from opiga_ti.layouts import LayoutSpec
-    from opiga_ti.render import CAR_COLOUR
+    from opiga_ti.tools.render import CAR_COLOUR
+    from opiga_ti.world.layouts import LayoutSpec
 
     spec = LayoutSpec(side_m=4.0, cars=6, nests_per_side=2, street_width_m=0.6)
     cfg = TINY.replace(env="urban", duration_s=6.0, layout=spec)

@@ -1,10 +1,11 @@
-"""The random streams: one table (opiga_ti.rng), no two kinds of draw on one stream."""
+"""The random streams: one table (opiga_ti.core.rng), no two kinds of draw on one stream."""
 
 import pytest
 from opiga_ti.kernels import codes
 
-from opiga_ti import ConfigError, SimConfig, rng
+from opiga_ti import ConfigError, SimConfig
 from opiga_ti.controllers.opiga import GENES
+from opiga_ti.core import rng
 
 
 def _streams() -> dict[str, int]:

@@ -11,13 +11,13 @@ import pandas as pd
 import pytest
 
 from opiga_ti import SimConfig, simulate
-from opiga_ti.cli import run_cli
-from opiga_ti.environments import generate_layout
-from opiga_ti.geometry import HOME_DIRECT, HOME_STEPS, cell_centres, home_direction_codes
-from opiga_ti.layouts import LayoutSpec
-from opiga_ti.scene import layout_grids
-from opiga_ti.simulator import prepare
-from opiga_ti.sweep import main as sweep_main
+from opiga_ti.sim.scene import layout_grids
+from opiga_ti.sim.simulator import prepare
+from opiga_ti.tools.cli import run_cli
+from opiga_ti.tools.sweep import main as sweep_main
+from opiga_ti.world.environments import generate_layout
+from opiga_ti.world.grids import HOME_DIRECT, HOME_STEPS, cell_centres, home_direction_codes
+from opiga_ti.world.layouts import LayoutSpec
 
 from .helpers import (
     assert_inside_and_out_of_buildings,
@@ -69,7 +69,7 @@ def test_cell_list_encounters_equal_brute_force(n):
     side = 10.0
     rng = np.random.default_rng(n)
     pos = rng.uniform(0.4, side - 0.4, (2, n, 2))
-    cell = 0.5  # the robot cell side for this arena (opiga_ti.spatial.robot_cells)
+    cell = 0.5  # the robot cell side for this arena (opiga_ti.world.spatial.robot_cells)
     pos[:, : n // 4] = np.round(pos[:, : n // 4] / cell) * cell  # exactly on cell borders
     pos[:, n // 4 : n // 2, 0] = np.round(pos[:, n // 4 : n // 2, 0] / cell) * cell
     angle = rng.uniform(0, 2 * np.pi, (2, n))
@@ -292,7 +292,7 @@ def test_the_gpu_schedule_gives_the_cpu_schedules_results(algorithm, monkeypatch
     (serial count, sense and act fused, resolve folded into the next step)."""
     from opiga_ti.kernels import world as world_module
 
-    from opiga_ti import batch as batch_module
+    from opiga_ti.sim import batch as batch_module
 
     config = SimConfig(
         env="urban",

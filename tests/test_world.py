@@ -11,9 +11,9 @@ import pytest
 from opiga_ti.kernels import codes
 
 from opiga_ti import simulate
-from opiga_ti.environments import generate_layout
-from opiga_ti.layouts import Layout
-from opiga_ti.simulator import prepare
+from opiga_ti.sim.simulator import prepare
+from opiga_ti.world.environments import generate_layout
+from opiga_ti.world.layouts import Layout
 
 from .conftest import CONTROLLERS
 from .helpers import body_clearance, ray_to_disc, ray_to_rectangles, small
@@ -151,7 +151,7 @@ def test_fused_and_per_step_schedules_agree(algorithm, spiral):
 
 @pytest.mark.parametrize("algorithm", CONTROLLERS)
 def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral):
-    from opiga_ti.rng import trial_seeds
+    from opiga_ti.core.rng import trial_seeds
 
     config = small(algorithm=algorithm, n_robots=5, duration_s=30.0)
     seeds = trial_seeds(7, (1,), 200)
@@ -168,7 +168,7 @@ def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral
 def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(
     algorithm, cars, spatial, monkeypatch
 ):
-    from opiga_ti import batch
+    from opiga_ti.sim import batch
 
     from .result_hashes import TABLES, table_hash
 
@@ -230,7 +230,7 @@ def test_pinned_threads_change_no_result():
         "import json, os\n"
         "from opiga_ti import SimConfig, simulate\n"
         "from opiga_ti.kernels import backend\n"
-        "from opiga_ti.layouts import LayoutSpec\n"
+        "from opiga_ti.world.layouts import LayoutSpec\n"
         "c = SimConfig(env='rn', algorithm='crw', n_robots=300, n_trials=2, duration_s=5.0,\n"
         "              schedule='per_step', spatial='on', start='spread',\n"
         "              layout=LayoutSpec(side_m=10.0, n_objects=200))\n"
@@ -272,7 +272,7 @@ def test_the_object_table_agrees_with_the_trial_counts(urban_trace):
 
 
 def test_a_batch_declares_every_attribute():
-    from opiga_ti.batch import Batch
+    from opiga_ti.sim.batch import Batch
 
     batch, _ = prepare(small(algorithm="opiga", n_robots=4))
     assert all(hasattr(batch, name) for name in Batch.__slots__)

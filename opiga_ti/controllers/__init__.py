@@ -14,7 +14,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
-from ..errors import ConfigError
+from ..core.errors import ConfigError
 from ..kernels.controller import KernelController
 from .base import Controller
 from .cells import LearningAutomataSearch, Scaam

@@ -19,7 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..config import LasConfig, ScaamConfig, steps
+from ..config.sim import LasConfig, ScaamConfig, steps
 from ..kernels import codes
 from ..kernels.ctrl_las import LAS
 from ..kernels.ctrl_las import fields as las_fields

@@ -32,10 +32,10 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from ..config import OpigaConfig, steps
+from ..config.sim import OpigaConfig, steps
+from ..core.rng import S_GA_CUT, S_GA_FIRST, S_GA_INIT, S_GA_MUTATE, uniform
 from ..kernels import codes
 from ..kernels.ctrl_opiga import FIELDS, OPIGA, OPIGA_COLLECTIVE, TEAM_FIELDS
-from ..rng import S_GA_CUT, S_GA_FIRST, S_GA_INIT, S_GA_MUTATE, uniform
 from .base import Controller
 
 GENES = ("speed", "reward", "penalty", "threshold")

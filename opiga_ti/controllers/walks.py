@@ -4,7 +4,7 @@ Both keep no learned state, so a trial that starts "from another trial's end
 state" starts as any other. Their rules run in kernels/ctrl_crw.py and ctrl_levy.py.
 """
 
-from ..config import CrwConfig, LevyConfig
+from ..config.sim import CrwConfig, LevyConfig
 from ..kernels import codes
 from ..kernels.ctrl_crw import CRW
 from ..kernels.ctrl_levy import FIELDS as LEVY_FIELDS

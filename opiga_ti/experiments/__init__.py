@@ -1,0 +1,25 @@
+"""Experiments: the spec and registry (`spec`), the built-in grids (`builtin`, imported
+here so that the registry is full), chunks, run folders, the model-family study, Dask."""
+
+from . import builtin  # noqa: F401  (fills the registry)
+from .spec import (
+    REGISTRY,
+    Cell,
+    Experiment,
+    ExperimentSpec,
+    Grid,
+    SweepConfig,
+    default_experiments,
+    register_experiment,
+)
+
+__all__ = [
+    "REGISTRY",
+    "Cell",
+    "Experiment",
+    "ExperimentSpec",
+    "Grid",
+    "SweepConfig",
+    "default_experiments",
+    "register_experiment",
+]

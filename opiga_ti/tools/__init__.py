@@ -1,0 +1,1 @@
+"""The commands: shared command-line plumbing, the sweep, calibrate, bench and render."""
