@@ -19,7 +19,6 @@ from pathlib import Path
 
 from ..core.errors import ConfigError
 from ..core.values import merge, read_toml
-from .sim import SimConfig
 
 REGIMES = ("paper", "ideal")
 PROFILES = Path(__file__).resolve().parent.parent / "profiles"
@@ -63,7 +62,7 @@ def check_regime(regime: str) -> str:
     return regime
 
 
-def knob_of(config: SimConfig) -> str:
+def knob_of(config) -> str:
     """The `[robot]` key the calibration fits for this config's detection model."""
     return KNOBS[config.robot.detection]
 
@@ -84,16 +83,13 @@ def load_profile(path=None) -> dict:
     settings = data.get("settings")
     if not isinstance(settings, dict):
         raise ConfigError(f"profile {path} has no [settings] table")
-    try:
-        config = merge(SimConfig(), settings)
-    except ConfigError as exc:
-        raise ConfigError(f"profile {path}: {exc}") from None
     section, _, key = profile["knob"].partition(".")
     if section != "robot" or key not in KNOBS.values():
         raise ConfigError(
             f"profile {path}: knob must be one of robot.{', robot.'.join(KNOBS.values())}"
         )
-    value = getattr(config.robot, key)
+    robot = settings.get("robot")
+    value = robot.get(key) if isinstance(robot, dict) else None
     if not (math.isfinite(profile["value"]) and value == profile["value"]):
         raise ConfigError(f"profile {path}: [settings] robot.{key} must equal value")
     return {**profile, "settings": settings, "path": str(path)}
@@ -108,7 +104,7 @@ def regime_settings(regime: str, profile_path=None) -> dict:
     return load_profile(profile_path)["settings"]
 
 
-def in_regime(config: SimConfig, regime: str, profile_path=None) -> SimConfig:
+def in_regime(config, regime: str, profile_path=None):
     """`config` with a regime's settings on top.
 
     Args:
@@ -125,4 +121,10 @@ def in_regime(config: SimConfig, regime: str, profile_path=None) -> SimConfig:
         ConfigError: an unknown regime, a profile with the ideal regime, or a profile
             that is missing or unusable.
     """
-    return merge(config, regime_settings(regime, profile_path))
+    settings = regime_settings(regime, profile_path)
+    try:
+        return merge(config, settings)
+    except ConfigError as exc:
+        if regime == "ideal":
+            raise
+        raise ConfigError(f"profile {profile_path or PROFILE_PATH}: {exc}") from None

@@ -10,10 +10,15 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass, field
 
+from .. import controllers
+from ..controllers.cells import LasConfig, ScaamConfig
+from ..controllers.opiga import OpigaConfig
+from ..controllers.walks import CrwConfig, LevyConfig
 from ..core.errors import ConfigError
-from ..core.values import Sections, Seed, Strict, merge
+from ..core.values import Sections, Seed, Strict, merge, steps
 from ..world import environments
 from ..world.layouts import LayoutSpec
+from .regimes import in_regime
 
 __all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 
@@ -67,99 +72,6 @@ class RobotConfig(Strict):
         """Centre distance (m) under which two robots interact: a ray of one can reach
         the other's body, or one sees the other's LED."""
         return 2 * self.radius_m + max(self.sensor_range_m, self.led_extra_m)
-
-
-@dataclass(frozen=True)
-class CrwConfig(Strict):
-    SECTION = "crw"
-    interval_s: float = 1.0
-    p_ahead: float = 0.7  # left, right, back share the rest equally
-
-
-@dataclass(frozen=True)
-class LevyConfig(Strict):
-    SECTION = "levy"
-    mu: float = 2.0
-    min_run_m: float = 0.1
-    max_run_m: float = 0.0  # 0: the arena side
-
-
-@dataclass(frozen=True)
-class OpigaConfig(Strict):
-    """Paper Algorithms 1-2, Table 1 ranges. The string fields choose between readings
-    of ambiguous lines of the paper (docs/model.md, OPI-GA readings); `READINGS` lists
-    each one's values, the project's first reading first."""
-
-    SECTION = "opiga"
-    READINGS = {
-        "crossover_first": ("own", "mate", "random"),
-        "mutation": ("flip", "zero_to_one"),
-        "energy_out": ("reset_resample", "boost_once", "boost_no_resample"),
-        "zero_collision_fitness": ("as_printed", "as_one", "one_plus"),
-        "speed_map": ("fraction_of_top", "rad_per_s", "rev_per_s_capped"),
-        "window_credit": ("at_tick", "running"),
-    }
-
-    learning_time_s: float = 0.0  # 0: the environment's default (RN 20, PL 30, Urban 50)
-    strategy_duration_s: float = 25.6
-    speed_bits: int = 8
-    reward_bits: int = 8
-    penalty_bits: int = 8
-    threshold_bits: int = 3
-    speed_max: float = 10.0  # gene range [0, max]; m/s by speed_map
-    reward_max: float = 30.0
-    penalty_max: float = 5.0  # energy per s
-    threshold_max: float = 5.0
-    mutation_rate: float = 0.2
-    boost: float = 1.2
-    pmf_step: float = 0.02
-    alpha_collect: float = 2.0
-    alpha_collision: float = 1.0
-    encounters: bool = True  # False: no LED exchange at all
-    # "individual": F from the robot's own deliveries c_g (paper); "collective": from the
-    # trial's mean deliveries C_team / N (collisions stay the robot's own).
-    fitness: str = "individual"
-    # Which parent's bits come before the cut in the chosen ("first") child: the mate's
-    # (the paper lists the saved / elite chromosome first), the robot's own, or a coin.
-    crossover_first: str = "mate"
-    # "flip": a mutated bit swaps (0 <-> 1); "zero_to_one": "(i.e., 0 to 1)" taken as
-    # one-way.
-    mutation: str = "flip"
-    # Energy out (E <= 0): "boost_once": P(forward) x boost once, nothing else, E keeps
-    # falling until a find or the next generation (Algorithm 2 l.11-12 as printed);
-    # "reset_resample": boost, resample, E = E(0); "boost_no_resample": boost, E = E(0).
-    energy_out: str = "boost_once"
-    # The collision term at e_g = 0: "as_one": a2 / max(e_g, 1); "as_printed": 0;
-    # "one_plus": a2 / (1 + e_g) for every e_g.
-    zero_collision_fitness: str = "as_one"
-    # Speed gene s -> m/s: "rev_per_s_capped": min(2 pi r s, top), s in rev/s as printed;
-    # "rad_per_s": r s; "fraction_of_top": top * s / speed_max.
-    speed_map: str = "rev_per_s_capped"
-    wheel_radius_m: float = 0.021  # r, Khepera IV wheel
-    # The +-pmf_step update at the end of a strategy duration credits "running": the
-    # strategy drawn at the window's start, or the one running at its first find;
-    # "at_tick": whatever strategy is current at the tick.
-    window_credit: str = "running"
-
-
-@dataclass(frozen=True)
-class LasConfig(Strict):
-    SECTION = "las"
-    cells_per_side: int = 5
-    reward_a: float = 0.1
-    penalty_b: float = 0.02
-    dwell_s: float = 25.6
-    travel_timeout_s: float = 25.6
-
-
-@dataclass(frozen=True)
-class ScaamConfig(Strict):
-    SECTION = "scaam"
-    cells_per_side: int = 20
-    half_life_s: float = 60.0
-    mark_interval_s: float = 1.0
-    on_cell_entry: bool = True  # also mark, and decide, on entering a new cell (docs/model.md)
-    prefer_ahead: bool = True  # the cell ahead wins a tie for fewest marks (docs/model.md)
 
 
 @dataclass(frozen=True)
@@ -252,8 +164,6 @@ class SimConfig(Strict):
         Raises:
             ConfigError: a bad field, or a profile that is missing or unusable.
         """
-        from .regimes import in_regime
-
         return in_regime(cls(**fields), "paper", profile_path)
 
     @property
@@ -273,27 +183,18 @@ class SimConfig(Strict):
             return getattr(self, name)
         if name in self.plugins:
             return self.plugins[name]
-        from ..controllers import get
-
-        settings = get(name).settings
+        settings = controllers.get(name).settings
         return settings() if settings is not None else None
 
     @staticmethod
     def extra_section(name: str):
         """The settings class of a plugin controller's section `name`, or None."""
-        from ..controllers import REGISTRY
-
-        cls = REGISTRY.get(name)
+        cls = controllers.REGISTRY.get(name)
         return cls.settings if cls is not None and name not in BUILT_IN_SECTIONS else None
 
     def replace(self, **changes) -> SimConfig:
         """A copy with `changes` (field name -> value), checked like a new config."""
         return dataclasses.replace(self, **changes)
-
-
-def steps(seconds: float, dt_s: float) -> int:
-    """Whole time steps in a duration (at least one)."""
-    return max(1, int(round(seconds / dt_s)))
 
 
 def _positive(name, value):
@@ -324,9 +225,7 @@ def validate(c: SimConfig) -> None:
 
 def _validate_run(c: SimConfig) -> None:
     environments.get(c.env)  # an unknown environment is a ConfigError listing the known
-    from ..controllers import get
-
-    get(c.algorithm)  # an unknown algorithm is a ConfigError listing the registered ones
+    controllers.get(c.algorithm)  # an unknown algorithm: a ConfigError listing the registered
     if c.schedule not in SCHEDULES:
         raise ConfigError(f"unknown schedule {c.schedule!r}; choose one of {', '.join(SCHEDULES)}")
     for name in ("n_robots", "n_trials"):

@@ -17,9 +17,11 @@ start states and the numpy twins of the LAS updates used by the tests.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
-from ..config.sim import LasConfig, ScaamConfig, steps
+from ..core.values import Strict, steps
 from ..kernels import codes
 from ..kernels.ctrl_las import LAS
 from ..kernels.ctrl_las import fields as las_fields
@@ -41,6 +43,26 @@ def las_penalty(p: np.ndarray, cell: int, b: float) -> np.ndarray:
     out = b / (r - 1) + (1.0 - b) * p
     out[..., cell] = (1.0 - b) * p[..., cell]
     return out
+
+
+@dataclass(frozen=True)
+class LasConfig(Strict):
+    SECTION = "las"
+    cells_per_side: int = 5
+    reward_a: float = 0.1
+    penalty_b: float = 0.02
+    dwell_s: float = 25.6
+    travel_timeout_s: float = 25.6
+
+
+@dataclass(frozen=True)
+class ScaamConfig(Strict):
+    SECTION = "scaam"
+    cells_per_side: int = 20
+    half_life_s: float = 60.0
+    mark_interval_s: float = 1.0
+    on_cell_entry: bool = True  # also mark, and decide, on entering a new cell (docs/model.md)
+    prefer_ahead: bool = True  # the cell ahead wins a tie for fewest marks (docs/model.md)
 
 
 class LearningAutomataSearch(Controller):

@@ -29,11 +29,13 @@ Bits are (trials, robots, bits) uint8 arrays, most significant bit first.
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 import pandas as pd
 
-from ..config.sim import OpigaConfig, steps
 from ..core.rng import S_GA_CUT, S_GA_FIRST, S_GA_INIT, S_GA_MUTATE, uniform
+from ..core.values import Strict, steps
 from ..kernels import codes
 from ..kernels.ctrl_opiga import FIELDS, OPIGA, OPIGA_COLLECTIVE, TEAM_FIELDS
 from .base import Controller
@@ -202,6 +204,64 @@ def pick_mates(bits: np.ndarray, mate: np.ndarray) -> np.ndarray:
     t_idx = np.arange(bits.shape[0])[:, None]
     own = np.arange(bits.shape[1])[None, :]
     return bits[t_idx, np.where(mate >= 0, mate, own)]
+
+
+@dataclass(frozen=True)
+class OpigaConfig(Strict):
+    """Paper Algorithms 1-2, Table 1 ranges. The string fields choose between readings
+    of ambiguous lines of the paper (docs/model.md, OPI-GA readings); `READINGS` lists
+    each one's values, the project's first reading first."""
+
+    SECTION = "opiga"
+    READINGS = {
+        "crossover_first": ("own", "mate", "random"),
+        "mutation": ("flip", "zero_to_one"),
+        "energy_out": ("reset_resample", "boost_once", "boost_no_resample"),
+        "zero_collision_fitness": ("as_printed", "as_one", "one_plus"),
+        "speed_map": ("fraction_of_top", "rad_per_s", "rev_per_s_capped"),
+        "window_credit": ("at_tick", "running"),
+    }
+
+    learning_time_s: float = 0.0  # 0: the environment's default (RN 20, PL 30, Urban 50)
+    strategy_duration_s: float = 25.6
+    speed_bits: int = 8
+    reward_bits: int = 8
+    penalty_bits: int = 8
+    threshold_bits: int = 3
+    speed_max: float = 10.0  # gene range [0, max]; m/s by speed_map
+    reward_max: float = 30.0
+    penalty_max: float = 5.0  # energy per s
+    threshold_max: float = 5.0
+    mutation_rate: float = 0.2
+    boost: float = 1.2
+    pmf_step: float = 0.02
+    alpha_collect: float = 2.0
+    alpha_collision: float = 1.0
+    encounters: bool = True  # False: no LED exchange at all
+    # "individual": F from the robot's own deliveries c_g (paper); "collective": from the
+    # trial's mean deliveries C_team / N (collisions stay the robot's own).
+    fitness: str = "individual"
+    # Which parent's bits come before the cut in the chosen ("first") child: the mate's
+    # (the paper lists the saved / elite chromosome first), the robot's own, or a coin.
+    crossover_first: str = "mate"
+    # "flip": a mutated bit swaps (0 <-> 1); "zero_to_one": "(i.e., 0 to 1)" taken as
+    # one-way.
+    mutation: str = "flip"
+    # Energy out (E <= 0): "boost_once": P(forward) x boost once, nothing else, E keeps
+    # falling until a find or the next generation (Algorithm 2 l.11-12 as printed);
+    # "reset_resample": boost, resample, E = E(0); "boost_no_resample": boost, E = E(0).
+    energy_out: str = "boost_once"
+    # The collision term at e_g = 0: "as_one": a2 / max(e_g, 1); "as_printed": 0;
+    # "one_plus": a2 / (1 + e_g) for every e_g.
+    zero_collision_fitness: str = "as_one"
+    # Speed gene s -> m/s: "rev_per_s_capped": min(2 pi r s, top), s in rev/s as printed;
+    # "rad_per_s": r s; "fraction_of_top": top * s / speed_max.
+    speed_map: str = "rev_per_s_capped"
+    wheel_radius_m: float = 0.021  # r, Khepera IV wheel
+    # The +-pmf_step update at the end of a strategy duration credits "running": the
+    # strategy drawn at the window's start, or the one running at its first find;
+    # "at_tick": whatever strategy is current at the tick.
+    window_credit: str = "running"
 
 
 class OpiGA(Controller):

@@ -4,12 +4,29 @@ Both keep no learned state, so a trial that starts "from another trial's end
 state" starts as any other. Their rules run in kernels/ctrl_crw.py and ctrl_levy.py.
 """
 
-from ..config.sim import CrwConfig, LevyConfig
+from dataclasses import dataclass
+
+from ..core.values import Strict
 from ..kernels import codes
 from ..kernels.ctrl_crw import CRW
 from ..kernels.ctrl_levy import FIELDS as LEVY_FIELDS
 from ..kernels.ctrl_levy import LEVY
 from .base import Controller
+
+
+@dataclass(frozen=True)
+class CrwConfig(Strict):
+    SECTION = "crw"
+    interval_s: float = 1.0
+    p_ahead: float = 0.7  # left, right, back share the rest equally
+
+
+@dataclass(frozen=True)
+class LevyConfig(Strict):
+    SECTION = "levy"
+    mu: float = 2.0
+    min_run_m: float = 0.1
+    max_run_m: float = 0.0  # 0: the arena side
 
 
 class CorrelatedRandomWalk(Controller):

@@ -202,3 +202,8 @@ def read_toml(path, what: str, missing_hint: str = "") -> dict:
         raise ConfigError(f"{what} {path} cannot be read: {exc}") from None
     except tomllib.TOMLDecodeError as exc:
         raise ConfigError(f"{what} {path} is not valid TOML: {exc}") from None
+
+
+def steps(seconds: float, dt_s: float) -> int:
+    """Whole time steps in a duration (at least one)."""
+    return max(1, int(round(seconds / dt_s)))

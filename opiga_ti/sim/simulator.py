@@ -13,10 +13,10 @@ import numpy as np
 import pandas as pd
 
 from .. import controllers, kernels
-from ..config.sim import COLLISION_SENSING, DETECTIONS, SimConfig, steps
+from ..config.sim import COLLISION_SENSING, DETECTIONS, SimConfig
 from ..core.errors import ConfigError
 from ..core.rng import S_START_HEADING, trial_seeds, uniform
-from ..core.values import convert, seed_array
+from ..core.values import convert, seed_array, steps
 from ..world.environments import generate_layout
 from ..world.grids import HOME_DIRECT, HOME_STEPS
 from ..world.lanes import car_spacing

@@ -23,8 +23,9 @@ from matplotlib.patches import Circle, Rectangle
 from tqdm import tqdm
 
 from ..config.regimes import REGIMES, in_regime
-from ..config.sim import SimConfig, steps
+from ..config.sim import SimConfig
 from ..core.errors import ConfigError
+from ..core.values import steps
 from ..sim.simulator import simulate
 from ..world.layouts import Layout, LayoutSpec
 from . import cli
