@@ -14,13 +14,11 @@ import taichi as ti  # noqa: E402
 from taichi.lang.field import Field  # noqa: E402, F401
 from taichi.lang.matrix import MatrixField  # noqa: E402, F401
 
-ARCHES = ("cpu", "cuda", "vulkan")
+from ..core.errors import ArchUnavailable  # noqa: E402, F401
+from ..core.values import ARCHES  # noqa: E402
+
 PIN_ENV = "OPIGA_PIN_THREADS"  # "1": pin Taichi's CPU threads, one per core
 _state = {"arch": None, "threads": None, "pinned": []}
-
-
-class ArchUnavailable(RuntimeError):
-    """The requested backend cannot start on this machine."""
 
 
 def init(arch: str = "cpu", threads: int | None = None) -> None:

@@ -7,7 +7,7 @@ from __future__ import annotations
 import importlib
 import sys
 
-from .tools.cli import EXIT_USAGE, run_cli
+from .core.cli import EXIT_USAGE, run_cli
 
 COMMANDS = {
     "sweep": "run the paper's experiments and beyond (a run folder of tables and figures)",

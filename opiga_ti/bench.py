@@ -3,8 +3,8 @@
 
 import sys
 
+from .core.cli import run_cli
 from .tools.bench import main
-from .tools.cli import run_cli
 
 __all__ = ["main"]
 

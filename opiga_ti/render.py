@@ -3,7 +3,7 @@
 
 import sys
 
-from .tools.cli import run_cli
+from .core.cli import run_cli
 from .tools.render import main
 
 __all__ = ["main"]

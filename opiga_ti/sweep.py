@@ -3,7 +3,7 @@
 
 import sys
 
-from .tools.cli import run_cli
+from .core.cli import run_cli
 from .tools.sweep import main, run
 
 __all__ = ["main", "run"]

@@ -10,7 +10,7 @@ import pytest
 
 from opiga_ti import ConfigError, SimConfig, simulate
 from opiga_ti.controllers import BUILT_IN, REGISTRY
-from opiga_ti.tools.cli import run_cli
+from opiga_ti.core.cli import run_cli
 from opiga_ti.world import environments
 from opiga_ti.world.layouts import Layout
 

@@ -6,8 +6,8 @@ import os
 import pytest
 
 from opiga_ti.controllers import names
+from opiga_ti.core.cli import run_cli
 from opiga_ti.tools.bench import main, scaling_repeats
-from opiga_ti.tools.cli import run_cli
 
 
 @pytest.mark.slow

@@ -50,7 +50,7 @@ def test_every_command_tells_its_version_and_its_defaults(command, capsys):
 
 def _listing(capsys, *flags) -> dict[str, tuple[int, int]]:
     """experiment -> (cells, trials) of `sweep --list` with these flags."""
-    from opiga_ti.tools.cli import run_cli
+    from opiga_ti.core.cli import run_cli
     from opiga_ti.tools.sweep import main
 
     capsys.readouterr()
@@ -78,7 +78,7 @@ def test_the_listing_shows_the_sweep_the_config_file_and_trials_make(tmp_path, c
 
 
 def test_a_bad_config_file_is_refused_by_the_listing_too(tmp_path, capsys):
-    from opiga_ti.tools.cli import run_cli
+    from opiga_ti.core.cli import run_cli
     from opiga_ti.tools.sweep import main
 
     (tmp_path / "bad.toml").write_text("n_robots = 10\n")
@@ -159,7 +159,7 @@ def test_old_spellings_stay_hidden_aliases():
 def test_a_value_outside_the_choices_is_the_projects_one_line_error(command, argv, message, capsys):
     import importlib
 
-    from opiga_ti.tools.cli import run_cli
+    from opiga_ti.core.cli import run_cli
 
     main = importlib.import_module(MODULES[command]).main
     assert run_cli(main, argv) == 2

@@ -13,9 +13,9 @@ from hypothesis import strategies as st
 
 from opiga_ti import ConfigError, SimConfig
 from opiga_ti.config.sim import RobotConfig
+from opiga_ti.core.cli import run_cli
 from opiga_ti.experiments.spec import SweepConfig
 from opiga_ti.tools import sweep
-from opiga_ti.tools.cli import run_cli
 from opiga_ti.world.layouts import LayoutSpec
 
 

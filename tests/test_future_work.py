@@ -9,10 +9,10 @@ import pytest
 from scipy.spatial import cKDTree
 
 from opiga_ti import SimConfig
+from opiga_ti.core.cli import run_cli
 from opiga_ti.core.errors import ConfigError
 from opiga_ti.figures.build import build_all
 from opiga_ti.sim.simulator import prepare, simulate
-from opiga_ti.tools.cli import run_cli
 from opiga_ti.tools.sweep import main as sweep_main
 from opiga_ti.world.arenas import generate
 from opiga_ti.world.lanes import boundary_distance, car_spacing, lane_point, urban_lanes

@@ -23,8 +23,8 @@ from opiga_ti.analysis.paper import (
 from opiga_ti.config.regimes import in_regime
 from opiga_ti.core.errors import ConfigError
 from opiga_ti.experiments import model_family as mf
-from opiga_ti.experiments import runs
 from opiga_ti.experiments.spec import Grid, all_claims, build, preset, setting_column
+from opiga_ti.results import folder as runs
 from opiga_ti.tools import sweep
 
 

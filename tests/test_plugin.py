@@ -14,8 +14,8 @@ from opiga_ti import SimConfig, simulate
 from opiga_ti.config.sim import merge, to_dict
 from opiga_ti.controllers import REGISTRY, get, names
 from opiga_ti.core.errors import ConfigError
-from opiga_ti.experiments.runs import load_run
 from opiga_ti.figures.paper import fig_comparison
+from opiga_ti.results.folder import load_run
 from opiga_ti.tools import sweep
 
 from .conftest import EXAMPLES, SPIRAL

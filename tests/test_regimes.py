@@ -8,8 +8,8 @@ import pytest
 
 from opiga_ti import ConfigError, SimConfig
 from opiga_ti.config.regimes import PROFILE_PATH, PROFILES, in_regime, knob_of, load_profile
+from opiga_ti.core.cli import run_cli
 from opiga_ti.tools import calibrate, sweep
-from opiga_ti.tools.cli import run_cli
 
 
 def test_the_shipped_profile_loads_and_puts_a_config_in_the_paper_regime():

@@ -5,8 +5,8 @@ import pytest
 from PIL import Image
 
 from opiga_ti import SimConfig, simulate
+from opiga_ti.core.cli import run_cli
 from opiga_ti.core.errors import ConfigError
-from opiga_ti.tools.cli import run_cli
 from opiga_ti.tools.render import main, n_frames, object_gone_frames, render_trial
 
 TINY = SimConfig(env="rn", algorithm="crw", n_robots=3, n_trials=1, duration_s=3.0, seed=0)

@@ -12,12 +12,12 @@ from hypothesis import strategies as st
 
 from opiga_ti.config.regimes import in_regime
 from opiga_ti.config.sim import SimConfig
+from opiga_ti.core.cli import run_cli
 from opiga_ti.experiments import chunks as chunking
-from opiga_ti.experiments import runs
 from opiga_ti.experiments.spec import Cell, experiment_names, setting_column
 from opiga_ti.figures import build as figures
+from opiga_ti.results import folder as runs
 from opiga_ti.tools import sweep
-from opiga_ti.tools.cli import run_cli
 
 # Every experiment but the model-family study, whose run folder (fitted profiles beside
 # the chunks) has its own kill-and-resume test in tests/test_model_family.py.

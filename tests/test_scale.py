@@ -11,9 +11,9 @@ import pandas as pd
 import pytest
 
 from opiga_ti import SimConfig, simulate
+from opiga_ti.core.cli import run_cli
 from opiga_ti.sim.scene import layout_grids
 from opiga_ti.sim.simulator import prepare
-from opiga_ti.tools.cli import run_cli
 from opiga_ti.tools.sweep import main as sweep_main
 from opiga_ti.world.environments import generate_layout
 from opiga_ti.world.grids import HOME_DIRECT, HOME_STEPS, cell_centres, home_direction_codes

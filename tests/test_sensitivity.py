@@ -12,9 +12,9 @@ from scipy import stats
 from opiga_ti import ConfigError, SimConfig
 from opiga_ti.analysis.paper import COMPARISON_CLAIMS as CLAIMS
 from opiga_ti.analysis.paper import claim_effects
+from opiga_ti.core.cli import run_cli
 from opiga_ti.experiments.spec import sensitivity_values
 from opiga_ti.tools import sweep
-from opiga_ti.tools.cli import run_cli
 
 
 def _at(**robot):

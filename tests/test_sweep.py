@@ -12,7 +12,7 @@ from pathlib import Path
 import pandas as pd
 import pytest
 
-from opiga_ti.tools.cli import run_cli
+from opiga_ti.core.cli import run_cli
 from opiga_ti.tools.sweep import main
 
 SMALL = """

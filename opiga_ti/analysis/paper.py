@@ -26,7 +26,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ..controllers import title
+from ..core.labels import title
 from .stats import (
     ALPHA,
     METRICS,

@@ -13,7 +13,7 @@ import numpy as np
 import pandas as pd
 from scipy import stats
 
-from ..controllers import names, title
+from ..core.labels import names, title
 from ..experiments.spec import all_claims
 from ..world import environments
 from ..world.environments import title as env_title
@@ -169,7 +169,7 @@ def _intro_rows(manifests: dict[str, dict], tables: dict[str, pd.DataFrame]) -> 
 
 def _detection_text(robot: dict) -> str:
     """A run's detection model and its knob, e.g. "per_sighting 0.12" (`regimes.KNOBS`)."""
-    from ..config.regimes import KNOBS
+    from ..core.detection import KNOBS
 
     detection = robot.get("detection", "per_second")  # runs written before the option
     knob = KNOBS.get(detection, "recognition_per_s")

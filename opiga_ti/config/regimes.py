@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from ..core.detection import KNOBS
 from ..core.errors import ConfigError
 from ..core.values import merge, read_toml
 
@@ -32,12 +33,6 @@ IDEAL = {
         "recognition_per_sighting": 1.0,
         "recognition_dwell_s": 0.0,
     }
-}
-# Each detection model's fitted knob (robot.detection -> key of [robot]).
-KNOBS = {
-    "per_second": "recognition_per_s",
-    "per_sighting": "recognition_per_sighting",
-    "dwell": "recognition_dwell_s",
 }
 PROFILE_KEYS = {  # key -> type, every key a profile's [profile] table must hold
     "knob": str,

@@ -14,6 +14,7 @@ from .. import controllers
 from ..controllers.cells import LasConfig, ScaamConfig
 from ..controllers.opiga import OpigaConfig
 from ..controllers.walks import CrwConfig, LevyConfig
+from ..core.detection import DETECTIONS
 from ..core.errors import ConfigError
 from ..core.values import Sections, Seed, Strict, merge, steps
 from ..world import environments
@@ -25,7 +26,6 @@ __all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 BUILT_IN_SECTIONS = ("crw", "levy", "opiga", "las", "scaam")
 SCHEDULES = ("auto", "fused", "per_step")
 HEADINGS = ("continuous", "compass4")
-DETECTIONS = ("per_second", "per_sighting", "dwell")  # kernels.codes DETECT_*, in order
 COLLISION_SENSING = ("body", "sensors")  # kernels.codes COLLIDE_*, in order
 
 

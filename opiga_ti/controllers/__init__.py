@@ -14,6 +14,7 @@ import importlib.util
 import sys
 from pathlib import Path
 
+from ..core import labels
 from ..core.errors import ConfigError
 from ..kernels.controller import KernelController
 from .base import Controller
@@ -59,6 +60,7 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
     if not isinstance(cls.kernel, KernelController):
         raise ConfigError(f"controller {name!r}: kernel must be a KernelController")
     REGISTRY[name] = cls
+    labels.add(name, cls.title, cls.colour)
     return cls
 
 
@@ -90,13 +92,8 @@ def get(name: str) -> type[Controller]:
     return REGISTRY[name]
 
 
-def title(name: str) -> str:
-    """The algorithm's name in figures and the report (the name itself if unknown)."""
-    return REGISTRY[name].title if name in REGISTRY else name
-
-
-def colour(name: str) -> str:
-    return REGISTRY[name].colour if name in REGISTRY else Controller.colour
+title = labels.title  # the algorithm's name in figures and the report
+colour = labels.colour  # its colour in figures
 
 
 def load_plugin(spec: str) -> None:
@@ -127,6 +124,16 @@ def load_plugin(spec: str) -> None:
         raise ConfigError(f"plugin {spec!r} cannot be imported: {exc}") from None
 
 
+def load_plugins(specs) -> list[str]:
+    """Import each plugin (a .py path or a module name); returns them as recorded in a
+    run's manifest (paths made absolute)."""
+    recorded = []
+    for spec in specs:
+        load_plugin(spec)
+        recorded.append(str(Path(spec).resolve()) if spec.endswith(".py") else spec)
+    return recorded
+
+
 __all__ = [
     "BUILT_IN",
     "REGISTRY",
@@ -134,6 +141,7 @@ __all__ = [
     "colour",
     "get",
     "load_plugin",
+    "load_plugins",
     "names",
     "register_controller",
     "title",

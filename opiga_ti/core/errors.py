@@ -1,4 +1,4 @@
-"""The one exception type that user-facing commands turn into a one-line error."""
+"""The exceptions that user-facing commands turn into a one-line error."""
 
 
 class ConfigError(ValueError):
@@ -10,3 +10,7 @@ class ConfigError(ValueError):
     accepts (docs/bad-inputs.md lists them). The commands print it as one
     ``error: <message>`` line and exit with status 2. A `ValueError` subclass.
     """
+
+
+class ArchUnavailable(RuntimeError):
+    """The requested backend cannot start on this machine."""

@@ -39,6 +39,8 @@ except ModuleNotFoundError:  # pragma: no cover
 SEED_LIMIT = 2**32
 Seed = typing.NewType("Seed", int)  # annotation of a seed field: an integer in 0 .. 2**32 - 1
 
+ARCHES = ("cpu", "cuda", "vulkan")  # the Taichi backends a run may name
+
 
 class Sections:
     """Settings sections of controllers registered from outside the package: an immutable

@@ -18,10 +18,10 @@ from ..config.regimes import knob_of
 from ..config.sim import SimConfig
 from ..core.errors import ConfigError
 from ..core.rng import string_key, trial_seeds
+from ..results import folder as runs
+from ..results.folder import chunk_file, write_parquet
 from ..sim.simulator import simulate
 from ..world.environments import generate_layout
-from . import runs
-from .runs import chunk_file, write_parquet
 from .spec import Cell, apply_settings, scaled_layout, setting_column
 
 ROBOT_BYTES = 400  # per robot slot: ~70 four-byte fields plus sensing buffers

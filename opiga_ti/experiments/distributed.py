@@ -74,7 +74,7 @@ def _task(chunk, start, arch: str, per_host: dict, trace_every: int, plugins, la
     """One chunk on a worker: Taichi started once per process (`taichi_threads`), the
     run's plugins and layout files registered there too."""
     from .. import kernels
-    from ..tools.cli import load_plugins
+    from ..controllers import load_plugins
     from ..world.environments import environment_from_file
     from .chunks import compute_chunk
 

@@ -79,8 +79,9 @@ from scipy import stats
 from scipy.optimize import brentq
 
 from ..analysis.stats import ALPHA, diff_ci, metric_values
-from ..config.regimes import IDEAL, KNOBS, PROFILES
-from ..config.sim import DETECTIONS, SimConfig, to_dict
+from ..config.regimes import IDEAL, PROFILES
+from ..config.sim import SimConfig, to_dict
+from ..core.detection import DETECTIONS, KNOBS
 from ..core.errors import ConfigError
 from ..core.values import read_toml
 from .spec import Cell, Grid, apply_settings, setting_column
@@ -422,8 +423,8 @@ def fit_variant(g: Grid, variant: Variant, arch: str, key: str) -> str:
     `opiga_ti.tools.calibrate`), so its cells are the paper experiments' own; it is only
     screened (``fitted = false``, no evaluations)."""
     from ..core.version import __version__
+    from ..results.folder import git_revision
     from ..tools.calibrate import PAPER_STDEV, TARGET, profile_text, toml_tables
-    from .runs import git_revision
 
     s = g.sweep
     t0 = time.perf_counter()
@@ -500,7 +501,7 @@ def variant_profile(g: Grid, variant: Variant, context) -> dict:
     Raises:
         ConfigError: no profile and no sweep to fit one in; or an unreadable profile.
     """
-    from .runs import write_atomic
+    from ..results.folder import write_atomic
 
     key = fit_key(g, variant)
     file = f"{variant.name}-{key}.toml"

@@ -2,7 +2,7 @@
 
 import sys
 
-from ..tools.cli import run_cli
+from ..core.cli import run_cli
 from .build import main
 
 if __name__ == "__main__":

@@ -21,11 +21,11 @@ from tqdm import tqdm
 from ..analysis.paper import MissingData, agreement, sensitivity_effects
 from ..analysis.report import learning_markdown, render_report
 from ..analysis.stats import learning_time_table
-from ..config.regimes import KNOBS
-from ..controllers import title
+from ..core.cli import add_progress_option, make_parser, run_cli
+from ..core.detection import KNOBS
+from ..core.labels import title
 from ..experiments import spec as experiments
-from ..experiments.runs import RunData, load_run
-from ..tools.cli import add_progress_option, make_parser, run_cli
+from ..results.folder import RunData, load_run
 from ..world import environments
 from ..world.environments import title as env_title
 from .paper import env_figure, fig_layouts, products

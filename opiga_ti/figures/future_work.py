@@ -10,8 +10,8 @@ import pandas as pd
 
 from ..analysis.report import md_table, ordered
 from ..analysis.stats import diff_ci
-from ..controllers import colour, title
-from ..experiments.runs import RunData
+from ..core.labels import colour, title
+from ..results.folder import RunData
 from ..world import environments
 from ..world.environments import title as env_title
 from .plots import Skip, bars, new_figure, objects_line

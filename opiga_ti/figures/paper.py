@@ -15,8 +15,8 @@ import pandas as pd
 
 from ..analysis.report import ordered
 from ..analysis.stats import METRIC_TITLES, METRICS, learning_time_table, metric_values
-from ..controllers import colour, title
-from ..experiments.runs import RunData
+from ..core.labels import colour, title
+from ..results.folder import RunData
 from ..world import environments
 from ..world.environments import title as env_title
 from ..world.layouts import Layout

@@ -13,7 +13,8 @@ import numpy as np
 import pandas as pd
 
 from .. import controllers, kernels
-from ..config.sim import COLLISION_SENSING, DETECTIONS, SimConfig
+from ..config.sim import COLLISION_SENSING, SimConfig
+from ..core.detection import DETECTIONS
 from ..core.errors import ConfigError
 from ..core.rng import S_START_HEADING, trial_seeds, uniform
 from ..core.values import convert, seed_array, steps

@@ -37,25 +37,25 @@ from tqdm import tqdm
 from .. import controllers, kernels
 from ..config.regimes import REGIMES, in_regime
 from ..config.sim import SimConfig
-from ..core.version import __version__
-from ..experiments.spec import scaled_layout
-from ..kernels import codes
-from ..sim.simulator import simulate
-from ..world.layouts import LayoutSpec
-from .cli import (
+from ..controllers import load_plugins
+from ..core.cli import (
     CommaSeparated,
     add_alias,
     add_arch_option,
-    add_plugin_option,
     add_profile_option,
     add_progress_option,
     check_arch,
     check_output,
     fail,
-    load_plugins,
     make_parser,
     run_cli,
 )
+from ..core.version import __version__
+from ..experiments.spec import scaled_layout
+from ..kernels import codes
+from ..sim.simulator import simulate
+from ..world.layouts import LayoutSpec
+from .cli import add_plugin_option
 
 PHASES = {
     "static rays": codes.ABLATE_RAYS,

@@ -27,13 +27,9 @@ from pathlib import Path
 from scipy.optimize import brentq
 from tqdm import tqdm
 
-from ..config.regimes import KNOBS, PROFILES, REGIMES
+from ..config.regimes import PROFILES, REGIMES
 from ..config.sim import SimConfig
-from ..core.rng import string_key, trial_seeds
-from ..core.values import merge, read_toml
-from ..core.version import __version__
-from ..sim.simulator import simulate
-from .cli import (
+from ..core.cli import (
     add_arch_option,
     add_progress_option,
     check_arch,
@@ -42,6 +38,11 @@ from .cli import (
     make_parser,
     run_cli,
 )
+from ..core.detection import KNOBS
+from ..core.rng import string_key, trial_seeds
+from ..core.values import merge, read_toml
+from ..core.version import __version__
+from ..sim.simulator import simulate
 from .sweep import git_revision
 
 TARGET = 1.90  # Table 2: OPI-GA, RN, 10 robots, learning time 20 s, mean collected

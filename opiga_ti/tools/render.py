@@ -24,11 +24,12 @@ from tqdm import tqdm
 
 from ..config.regimes import REGIMES, in_regime
 from ..config.sim import SimConfig
+from ..core import cli
 from ..core.errors import ConfigError
 from ..core.values import steps
 from ..sim.simulator import simulate
 from ..world.layouts import Layout, LayoutSpec
-from . import cli
+from . import cli as extensions
 
 FRAME_S = 0.32  # default simulated seconds between frames
 TRAIL_FRAMES = 20
@@ -258,7 +259,7 @@ def build_parser():
     )
     cli.add_profile_option(p)
     cli.add_arch_option(p)
-    cli.add_extension_options(p)
+    extensions.add_extension_options(p)
     cli.add_progress_option(p)
     return p
 
@@ -269,7 +270,7 @@ def main(argv=None) -> int:
     cli.check_arch(a.arch)
     if len(a.layout) > 1:
         cli.fail("render takes one --layout")
-    _, layout_envs = cli.load_extensions(a)
+    _, layout_envs = extensions.load_extensions(a)
     a.env = layout_envs[0] if layout_envs else a.env
     if a.trace_every is not None and a.trace_every <= 0:
         cli.fail(f"--trace-every must be positive, got {a.trace_every}")  # 0: "derive it"

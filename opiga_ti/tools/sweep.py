@@ -26,6 +26,18 @@ import pandas as pd
 from .. import kernels
 from ..config.regimes import REGIMES, check_regime, in_regime, load_profile
 from ..config.sim import SimConfig, merge, to_dict
+from ..controllers import load_plugins
+from ..core import labels as algorithm_labels
+from ..core.cli import (
+    add_arch_option,
+    add_profile_option,
+    add_progress_option,
+    check_arch,
+    check_output,
+    fail,
+    make_parser,
+    run_cli,
+)
 from ..core.errors import ConfigError
 from ..core.values import read_toml
 from ..core.version import __version__
@@ -36,7 +48,6 @@ from ..experiments.chunks import (
     run_chunk,
     write_chunk,
 )
-from ..experiments.runs import chunk_file, git_revision, write_json, write_tables
 from ..experiments.spec import (
     PRESET_REGIME,
     PRESETS,
@@ -46,20 +57,9 @@ from ..experiments.spec import (
     experiment_names,
     preset,
 )
+from ..results.folder import chunk_file, git_revision, write_json, write_tables
 from ..world.environments import environment_from_file
-from .cli import (
-    add_arch_option,
-    add_extension_options,
-    add_profile_option,
-    add_progress_option,
-    check_arch,
-    check_output,
-    fail,
-    load_extensions,
-    load_plugins,
-    make_parser,
-    run_cli,
-)
+from .cli import add_extension_options, load_extensions
 
 GRID_SET_KEYS = {
     "env": "the grids set it per cell; list environments in [sweep] envs or scaling_envs",
@@ -185,6 +185,7 @@ def run_experiment(
         "git_revision": git_revision(),
         "taichi_version": ".".join(map(str, kernels.backend.ti.__version__)),
         "arch": arch,
+        "algorithms": algorithm_labels.table(),  # name -> [title, colour], for the figures
         **(labels or {}),
         "root_seed": base.seed,
         "started": started,

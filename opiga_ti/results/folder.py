@@ -1,6 +1,7 @@
 """Reading and writing a run folder (docs/outputs.md): atomic writes, chunk files, the
 experiment tables in grid order, and the tables of complete experiments read back
-(used by the sweep and by the figures).
+(used by the sweep, the analysis and the figures; it knows no experiment registry, no
+controller and no Taichi).
 """
 
 from __future__ import annotations
@@ -14,10 +15,14 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..core import labels
 from ..core.errors import ConfigError
 from ..world import environments
 from ..world.layouts import Layout
-from .spec import REGISTRY as EXPERIMENTS
+
+# The paper's five experiments: a run folder without one of them has it `missing`.
+PAPER_EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour", "encounters")
+NOT_EXPERIMENTS = ("figures",)  # folders of a run that hold no experiment
 
 
 def write_atomic(path: Path, write) -> None:
@@ -107,42 +112,54 @@ class RunData:
         return None
 
 
-def load_run(run_dir) -> RunData:
-    """Read every registered experiment of ``run_dir``; raise ConfigError if it holds none.
-    A default experiment (the paper's five) that is absent or incomplete is `missing`."""
+def experiment_folders(root: Path, expected=PAPER_EXPERIMENTS) -> list[str]:
+    """The experiments of a run folder: `expected` first, then every other folder that
+    holds a ``manifest.json`` (sorted)."""
+    found = sorted(
+        d.name
+        for d in root.iterdir()
+        if d.is_dir() and d.name not in NOT_EXPERIMENTS and (d / "manifest.json").exists()
+    )
+    return list(dict.fromkeys([*expected, *found]))
+
+
+def load_run(run_dir, expected=PAPER_EXPERIMENTS) -> RunData:
+    """Read every experiment of ``run_dir``; raise ConfigError if it holds none. An
+    `expected` experiment (default: the paper's five) that is absent or incomplete is
+    `missing`, as is any other whose folder holds an incomplete one."""
     root = Path(run_dir)
     if not root.is_dir():
         what = "is not a folder" if root.exists() else "does not exist"
         raise ConfigError(f"run directory {root} {what}")
-    if not any((root / name).is_dir() for name in EXPERIMENTS):
-        raise ConfigError(f"{root} holds no experiment (expected folders {', '.join(EXPERIMENTS)})")
+    names = experiment_folders(root, expected)
+    if not any((root / name).is_dir() for name in names):
+        raise ConfigError(
+            f"{root} holds no experiment (expected folders {', '.join(expected)}, or any "
+            "folder with a manifest.json)"
+        )
     data = RunData(root)
-    for name, spec in EXPERIMENTS.items():
+    for name in names:
         manifest, tables, reason = read_experiment(root / name)
         if manifest is not None:
             data.manifests[name] = manifest
         if tables is None:
-            if spec.default or (root / name).is_dir():  # one not asked for is not missing
+            if name in expected or (root / name).is_dir():  # one not asked for is not missing
                 data.missing[name] = reason
         else:
             data.trials[name] = tables["trials"]
             if "generations" in tables:
                 data.generations[name] = tables["generations"]
-    load_recorded_extensions(data.manifests.values())
+    load_recorded_labels(data.manifests.values())
     return data
 
 
-def load_recorded_extensions(manifests) -> None:
-    """Register the plugins and layout files a sweep ran with, for titles and colours; a
-    plugin no longer found leaves its algorithms drawn under their names, in grey."""
-    from ..controllers import load_plugin
-
+def load_recorded_labels(manifests) -> None:
+    """Label the algorithms the manifests recorded (titles and colours) and register the
+    layout files the sweep ran with (environment titles); a layout file no longer found
+    leaves its environment under its name."""
     manifests = list(manifests)
-    for spec in dict.fromkeys(s for m in manifests for s in m.get("plugins", [])):
-        try:
-            load_plugin(spec)
-        except ConfigError as exc:
-            print(f"note: {exc}; its algorithms are drawn under their names", file=sys.stderr)
+    for m in manifests:
+        labels.add_table(m.get("algorithms"))
     for path in dict.fromkeys(f for m in manifests for f in m.get("layout_files", [])):
         try:
             environments.environment_from_file(path)

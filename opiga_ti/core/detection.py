@@ -1,0 +1,9 @@
+"""The detection models' names and the robot setting that is each one's knob (shared by
+the config, the regimes, the calibration and the report)."""
+
+DETECTIONS = ("per_second", "per_sighting", "dwell")  # kernels.codes DETECT_*, in order
+KNOBS = {  # detection model -> the [robot] key the calibration fits
+    "per_second": "recognition_per_s",
+    "per_sighting": "recognition_per_sighting",
+    "dwell": "recognition_dwell_s",
+}
