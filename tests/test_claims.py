@@ -10,6 +10,7 @@ import pytest
 from scipy import stats
 
 from opiga_ti.analysis import paper
+from opiga_ti.analysis.claims import CLAIMS, all_claims
 from opiga_ti.analysis.paper import (
     AGREEMENT_COLUMNS,
     AGREES,
@@ -33,7 +34,8 @@ from opiga_ti.analysis.stats import (
     welch_combination,
     wilson_interval,
 )
-from opiga_ti.experiments.spec import REGISTRY, all_claims
+from opiga_ti.experiments.spec import default_experiments
+from opiga_ti.results.folder import PAPER_EXPERIMENTS
 
 OFFSETS = np.array([-1.0, 0.0, 1.0])
 OTHERS = ("crw", "levy", "las", "scaam")
@@ -469,10 +471,11 @@ def test_welch_combination_of_two_is_diff_ci_and_scipy():
 
 
 def test_every_paper_experiment_registers_its_claims():
-    for name in ("learning-time", "comparison", "generalization", "behaviour", "encounters"):
-        assert REGISTRY[name].claims, name
-    assert REGISTRY["behaviour"].claims == paper.BEHAVIOUR_CLAIMS
-    assert REGISTRY["encounters"].claims == paper.ENCOUNTER_CLAIMS
+    assert PAPER_EXPERIMENTS == default_experiments()  # the run folder's five are the sweep's
+    for name in PAPER_EXPERIMENTS:
+        assert CLAIMS[name], name
+    assert CLAIMS["behaviour"] == paper.BEHAVIOUR_CLAIMS
+    assert CLAIMS["encounters"] == paper.ENCOUNTER_CLAIMS
     names = [c for c, _ in all_claims()]
     assert len(names) == len(set(names)) == 18
 

@@ -9,11 +9,12 @@ import pandas as pd
 import pytest
 from scipy import stats
 
+from opiga_ti.analysis.claims import all_claims
 from opiga_ti.analysis.paper import AGREES, DISAGREES, NOT_TESTED, agreement
 from opiga_ti.analysis.stats import learning_time_table
 from opiga_ti.controllers import BUILT_IN
 from opiga_ti.core.cli import run_cli
-from opiga_ti.experiments.spec import all_claims, default_experiments
+from opiga_ti.experiments.spec import default_experiments
 from opiga_ti.figures.build import build_all, main
 from opiga_ti.world import environments
 from opiga_ti.world.environments import generate_layout

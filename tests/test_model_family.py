@@ -13,6 +13,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from opiga_ti.analysis import model_family as family
+from opiga_ti.analysis.claims import all_claims
 from opiga_ti.analysis.paper import (
     AGREEMENT_COLUMNS,
     COMPARISON_CLAIMS,
@@ -23,7 +25,7 @@ from opiga_ti.analysis.paper import (
 from opiga_ti.config.regimes import in_regime
 from opiga_ti.core.errors import ConfigError
 from opiga_ti.experiments import model_family as mf
-from opiga_ti.experiments.spec import Grid, all_claims, build, preset, setting_column
+from opiga_ti.experiments.spec import Grid, build, preset, setting_column
 from opiga_ti.results import folder as runs
 from opiga_ti.tools import sweep
 
@@ -51,7 +53,7 @@ def test_the_paper_preset_family():
         f"{d}-stop{s}s" for d in ("per_second", "per_sighting", "dwell") for s in (0, 1, 3)
     ]
     default = stage1[4]
-    assert default.name == mf.variant_name(mf.base_values(g.base), mf.base_values(g.base))
+    assert default.name == family.variant_name(mf.base_values(g.base), mf.base_values(g.base))
     stage2 = mf.stage2_variants(default, g)
     assert len(stage2) == 7 and all(v.parent == default.name for v in stage2)
     high = stage2[-1].values  # every factor high: the first version's readings
@@ -122,8 +124,8 @@ def _family_claims():
     rows, claims = [], []
     for detection, stop in itertools.product(("per_second", "per_sighting"), (0.0, 1.0)):
         values = {**base, "robot.detection": detection, "robot.collision_stop_s": stop}
-        rows.append({**{setting_column(k): values[k] for k in mf.FACTORS}, "recognition": 0.1})
-        name = mf.variant_name(values, base)
+        rows.append({**{setting_column(k): values[k] for k in family.FACTORS}, "recognition": 0.1})
+        name = family.variant_name(values, base)
         for claim, holds in (
             ("A", "holds" if detection == "per_second" else "inconclusive"),
             ("B", "fails"),
@@ -132,7 +134,7 @@ def _family_claims():
         ):
             claims.append(dict(variant=name, stage=1, parent="", claim=claim, metric="collected",
                                holds=holds))  # fmt: skip
-    return mf.run_variants(pd.DataFrame(rows), base), pd.DataFrame(claims)
+    return family.run_variants(pd.DataFrame(rows), base), pd.DataFrame(claims)
 
 
 def test_the_summary_says_where_each_claim_holds_and_which_readings_decide_it():
@@ -143,13 +145,13 @@ def test_the_summary_says_where_each_claim_holds_and_which_readings_decide_it():
         "per_sighting-stop0s",
         "per_sighting-stop1s",
     ]
-    s = mf.family_summary(claims, variants, "per_sighting-stop1s").set_index("claim")
-    assert s.loc["A", "status"] == mf.HOLDS_IN_SOME and s.loc["A", "holds"] == 2
+    s = family.family_summary(claims, variants, "per_sighting-stop1s").set_index("claim")
+    assert s.loc["A", "status"] == family.HOLDS_IN_SOME and s.loc["A", "holds"] == 2
     assert s.loc["A", "decided by"] == "detection: per_second 2/2, per_sighting 0/2"
     assert s.loc["A", "default variant"] == "inconclusive"
-    assert s.loc["B", "status"] == mf.IN_NONE and s.loc["B", "fails"] == 4
-    assert s.loc["C", "status"] == mf.UNTESTED and s.loc["C", "tested"] == 0
-    assert s.loc["D", "status"] == mf.HOLDS_IN_ALL and s.loc["D", "decided by"] == "none"
+    assert s.loc["B", "status"] == family.IN_NONE and s.loc["B", "fails"] == 4
+    assert s.loc["C", "status"] == family.UNTESTED and s.loc["C", "tested"] == 0
+    assert s.loc["D", "status"] == family.HOLDS_IN_ALL and s.loc["D", "decided by"] == "none"
 
 
 def test_a_build_outside_a_sweep_never_fits(tmp_path, monkeypatch):
@@ -222,7 +224,7 @@ def test_the_study_runs_every_variant_on_the_same_trials(study):
     run, store, _ = study
     trials = pd.read_parquet(run / "model-family" / "trials.parquet")
     base = mf.base_values(sweep.configure("quick")[0])
-    variants = mf.run_variants(trials, base)
+    variants = family.run_variants(trials, base)
     assert list(variants["variant"]) == [
         "per_sighting-stop1s",
         "dwell-stop1s",
@@ -231,14 +233,14 @@ def test_the_study_runs_every_variant_on_the_same_trials(study):
     assert list(variants["stage"]) == [1, 1, 2]
     # Every variant ran the same trials: the same seeds cell by cell (common random numbers).
     keys = ["experiment", "phase", "env", "algorithm", "population", "trial"]
-    seeds = [mf._of_variant(trials, v).sort_values(keys)["seed"].to_numpy()
+    seeds = [family._of_variant(trials, v).sort_values(keys)["seed"].to_numpy()
              for _, v in variants.iterrows()]  # fmt: skip
     assert (
         all(np.array_equal(seeds[0], s) for s in seeds[1:]) and len(seeds[0]) == 2 * 2 * 2 + 8 + 3
     )
     # Each variant's profile lies under the run folder and in the store, and the manifest
     # holds every variant's settings with its fitted knob.
-    profiles = sorted(p.name for p in mf.run_profiles(run).glob("*.toml"))
+    profiles = sorted(p.name for p in family.run_profiles(run).glob("*.toml"))
     assert len(profiles) == 3 and profiles == sorted(p.name for p in store.glob("*.toml"))
     manifest = json.loads((run / "model-family" / "manifest.json").read_text())
     settings = {tuple(map(tuple, c["settings"])) for c in manifest["resolved_config"]["cells"]}
@@ -264,8 +266,8 @@ def test_the_default_variant_gives_the_agreement_tables_verdicts(study, tmp_path
     data = runs.load_run(run)
     trials, generations = data.trials["model-family"], data.generations["model-family"]
     base = mf.base_values(sweep.configure("quick")[0])
-    family = mf.variant_claims(trials, generations, base)
-    default = family[family["variant"] == mf.variant_name(base, base)]
+    rows = family.variant_claims(trials, generations, base)
+    default = rows[rows["variant"] == family.variant_name(base, base)]
     # The paper's own experiments with the study's config: the agreement table's code on
     # its own run folder gives the default variant's verdicts and evidence, claim by claim.
     names = ["comparison", "generalization", "encounters"]
@@ -279,7 +281,7 @@ def test_the_default_variant_gives_the_agreement_tables_verdicts(study, tmp_path
     assert len(ours) == 2 * len(tested)  # every claim on both metrics
     assert (ours["verdict"] != "not tested (missing data)").sum() >= 4  # some claims tested
     # The same trials: the default variant's rows are the experiments' rows.
-    own = mf._of_variant(trials, mf.run_variants(trials, base).iloc[0])
+    own = family._of_variant(trials, family.run_variants(trials, base).iloc[0])
     for name in names:
         rows = own[own["experiment"] == name].sort_values(runs.SORT_KEYS)
         theirs = paper.trials[name].sort_values(runs.SORT_KEYS)
@@ -316,7 +318,7 @@ def test_a_killed_study_resumes_to_identical_tables_without_refitting(study, tmp
     _kill_at(monkeypatch, ".toml", 3)  # while fitting: the first variant's profile written
     with pytest.raises(Killed):
         _study(out, store)
-    assert len(list(mf.run_profiles(out).glob("*.toml"))) == 1
+    assert len(list(family.run_profiles(out).glob("*.toml"))) == 1
     _kill_at(monkeypatch, ".trials.parquet", 4)  # mid-study: three chunks written
     with pytest.raises(Killed):
         _study(out, store)

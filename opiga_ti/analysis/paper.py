@@ -80,6 +80,9 @@ _PAPER_ROWS = {
     ],
 }
 
+TARGET = 1.90  # Table 2: OPI-GA, RN, 10 robots, learning time 20 s, mean collected
+PAPER_STDEV = 1.348  # Table 2, the same cell (the calibration's target and its spread)
+
 
 PAPER_TABLES = {
     env: pd.DataFrame(rows, columns=["learning_time_s", "mean", "std", "p_value"]).astype(float)

@@ -14,9 +14,9 @@ import pandas as pd
 from scipy import stats
 
 from ..core.labels import names, title
-from ..experiments.spec import all_claims
 from ..world import environments
 from ..world.environments import title as env_title
+from .claims import all_claims
 from .paper import EQUIVALENCE_MARGIN, NOT_TESTED, PAPER_TABLES, fmt_p
 from .stats import ALPHA, METRICS, metric_values
 

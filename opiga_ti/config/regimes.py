@@ -14,6 +14,7 @@ value afterwards.
 
 from __future__ import annotations
 
+import json
 import math
 from pathlib import Path
 
@@ -123,3 +124,45 @@ def in_regime(config, regime: str, profile_path=None):
         if regime == "ideal":
             raise
         raise ConfigError(f"profile {profile_path or PROFILE_PATH}: {exc}") from None
+
+
+def toml_value(v) -> str:
+    """A TOML literal of a config value (bool, int, float, str or a list of them)."""
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return json.dumps(v)
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(toml_value(x) for x in v) + "]"
+    return repr(v)
+
+
+def toml_tables(data: dict, name: str) -> list[str]:
+    """Lines of the TOML table `name` holding `data` (nested dicts become sub-tables)."""
+    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    lines = [f"[{name}]", *(f"{k} = {toml_value(v)}" for k, v in scalars.items()), ""]
+    for k, v in data.items():
+        if isinstance(v, dict):
+            lines += toml_tables(v, f"{name}.{k}")
+    return lines
+
+
+def profile_text(values: dict, settings: dict, evaluations: list) -> str:
+    """The profile as TOML (`regimes.load_profile` reads it): `values` in [profile], the
+    variant's config overrides in [settings], every knob value tried in [fit]."""
+    return (
+        "\n".join(
+            [
+                "# A paper-regime profile; written by python -m opiga_ti.calibrate.",
+                "# Fitted on Table 2 only (OPI-GA, RN, 10 robots, 20 s learning time).",
+                *toml_tables(values, "profile"),
+                *toml_tables(settings, "settings"),
+                "[fit]",
+                "# (knob value, mean collected) of every value tried, on the fit seeds",
+                "evaluations = [",
+                *(f"  [{value!r}, {mean!r}]," for value, mean in evaluations),
+                "]",
+            ]
+        )
+        + "\n"
+    )

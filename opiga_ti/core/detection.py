@@ -7,3 +7,11 @@ KNOBS = {  # detection model -> the [robot] key the calibration fits
     "per_sighting": "recognition_per_sighting",
     "dwell": "recognition_dwell_s",
 }
+
+# Each knob's default bracket and whether it is searched on a log scale; recognition
+# falls as the dwell grows.
+BRACKETS = {
+    "recognition_per_s": ((1e-5, 0.1), True),
+    "recognition_per_sighting": ((1e-5, 1.0), True),
+    "recognition_dwell_s": ((0.0, 10.0), False),
+}

@@ -1,9 +1,9 @@
-"""The built-in experiments (opiga_ti.experiments.spec' table): each one's grid of cells, its
-figures and the paper's claims it tests, registered on import."""
+"""The built-in experiments: each one's grid of cells, registered on import (their claims
+are in `opiga_ti.analysis.claims`, their figures in `opiga_ti.figures`; the model-family
+study registers itself in `opiga_ti.experiments.model_family`)."""
 
 from __future__ import annotations
 
-from ..analysis import paper
 from .spec import Cell, ExperimentSpec, Grid, register_experiment, sensitivity_values
 
 
@@ -130,75 +130,25 @@ def _sensitivity_cells(g: Grid) -> list[Cell]:
     ]
 
 
-def _model_family_cells(g: Grid) -> list[Cell]:
-    from .model_family import cells  # it calibrates; imported only when built
-
-    return cells(g)
-
-
-_PF = "opiga_ti.figures.paper"
-_GROWTH = "opiga_ti.figures.build"
-_FUTURE = "opiga_ti.figures.future_work"
 for _spec in (
-    ExperimentSpec(
-        "learning-time", "Tables 2-4", "OPI-GA learning-time sweep per environment",
-        _learning_time_cells,
-        figures=(("fig_t2-4_learning_time.png", f"{_PF}:fig_learning"),),
-        claims=tuple((f"{t} learning time: {s:g} s has the best mean", paper.learning_claim(e))
-                     for e, t, s in (("rn", "RN", 20), ("pl", "PL", 30), ("urban", "Urban", 50))),
-    ),
-    ExperimentSpec(
-        "comparison", "Figs. 3-5", "all algorithms x environments x populations",
-        _comparison_cells,
-        figures=(("per env", f"{_PF}:fig_comparison"),),
-        claims=paper.COMPARISON_CLAIMS,
-    ),
-    ExperimentSpec(
-        "generalization", "Figs. 6-8", "seed-11 layout, then seed 15 from its end states",
-        _generalization_cells,
-        figures=(("per env", f"{_PF}:fig_generalization"),),
-        claims=paper.GENERALIZATION_CLAIMS,
-    ),
-    ExperimentSpec(
-        "behaviour", "Figs. 2, 9, 10", "OPI-GA generation logs, Urban, 15 and 10 robots",
-        _behaviour_cells,
-        figures=(("fig02_genes.png", f"{_PF}:fig_genes"),
-                 ("fig09_behaviour.png", f"{_PF}:fig_behaviour"),
-                 ("fig10_encounters_paths.png", f"{_PF}:fig_paths")),
-        claims=paper.BEHAVIOUR_CLAIMS,
-    ),
-    ExperimentSpec(
-        "encounters", "Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena",
-        _encounter_cells,
-        figures=(("fig11_encounters_good.png", f"{_PF}:fig_encounter_stats"),
-                 ("fig12_collections_good.png", f"{_PF}:fig_collections"),
-                 ("fig13_good_bad.png", f"{_PF}:fig_good_bad")),
-        claims=paper.ENCOUNTER_CLAIMS,
-    ),
-    ExperimentSpec(
-        "scaling", "beyond paper", "15 to 150 000 robots at the paper's densities",
-        _scaling_cells, figures=(("fig_scaling.png", f"{_GROWTH}:fig_scaling"),), default=False,
-    ),
-    ExperimentSpec(
-        "sensitivity", "beyond paper", "comparison grid at recognition rates from always down",
-        _sensitivity_cells, figures=(("fig_sensitivity.png", f"{_GROWTH}:fig_sensitivity"),),
-        default=False,
-    ),
-    ExperimentSpec(
-        "traffic", "future work", "every algorithm in Urban with 0 / 5 / 10 / 20 cars",
-        _traffic_cells, figures=(("fig_traffic.png", f"{_FUTURE}:fig_traffic"),),
-        report=f"{_FUTURE}:traffic_section", default=False,
-    ),
-    ExperimentSpec(
-        "fitness", "future work", "OPI-GA individual vs collective fitness",
-        _fitness_cells, figures=(("fig_fitness.png", f"{_FUTURE}:fig_fitness"),),
-        report=f"{_FUTURE}:fitness_section", default=False,
-    ),
-    ExperimentSpec(
-        "model-family", "beyond paper", "the claims in every reading of the paper, recalibrated",
-        _model_family_cells,
-        figures=(("fig_model_family.png", "opiga_ti.experiments.model_family:fig_model_family"),),
-        report="opiga_ti.experiments.model_family:report_section", report_run=True, default=False,
-    ),
+    ExperimentSpec("learning-time", "Tables 2-4", "OPI-GA learning-time sweep per environment",
+                   _learning_time_cells),
+    ExperimentSpec("comparison", "Figs. 3-5", "all algorithms x environments x populations",
+                   _comparison_cells),
+    ExperimentSpec("generalization", "Figs. 6-8",
+                   "seed-11 layout, then seed 15 from its end states", _generalization_cells),
+    ExperimentSpec("behaviour", "Figs. 2, 9, 10",
+                   "OPI-GA generation logs, Urban, 15 and 10 robots", _behaviour_cells),
+    ExperimentSpec("encounters", "Figs. 11-13", "OPI-GA encounters, RN, 15 robots, 1.4 m arena",
+                   _encounter_cells),
+    ExperimentSpec("scaling", "beyond paper", "15 to 150 000 robots at the paper's densities",
+                   _scaling_cells, default=False),
+    ExperimentSpec("sensitivity", "beyond paper",
+                   "comparison grid at recognition rates from always down", _sensitivity_cells,
+                   default=False),
+    ExperimentSpec("traffic", "future work", "every algorithm in Urban with 0 / 5 / 10 / 20 cars",
+                   _traffic_cells, default=False),
+    ExperimentSpec("fitness", "future work", "OPI-GA individual vs collective fitness",
+                   _fitness_cells, default=False),
 ):  # fmt: skip
     register_experiment(_spec)

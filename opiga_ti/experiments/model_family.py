@@ -78,33 +78,35 @@ import pandas as pd
 from scipy import stats
 from scipy.optimize import brentq
 
+from ..analysis.model_family import (
+    DEFAULT_STORE,
+    EXPERIMENT,
+    FACTORS,
+    STAGE2_FACTORS,
+    run_profiles,
+    variant_name,
+)
+from ..analysis.paper import PAPER_STDEV, TARGET
 from ..analysis.stats import ALPHA, diff_ci, metric_values
-from ..config.regimes import IDEAL, PROFILES
+from ..config.regimes import IDEAL, PROFILES, profile_text, toml_tables
 from ..config.sim import SimConfig, to_dict
-from ..core.detection import DETECTIONS, KNOBS
+from ..core.detection import BRACKETS, DETECTIONS, KNOBS
 from ..core.errors import ConfigError
 from ..core.values import read_toml
-from .spec import Cell, Grid, apply_settings, setting_column
-
-EXPERIMENT = "model-family"
-STAGE1_FACTORS = ("robot.detection", "robot.collision_stop_s")
-STAGE2_FACTORS = (
-    "opiga.crossover_first",
-    "opiga.energy_out",
-    "opiga.zero_collision_fitness",
-    "robot.baseline_speed_mps",
+from ..core.version import __version__
+from ..results.folder import git_revision, write_atomic
+from .builtin import _comparison_cells, _encounter_cells, _generalization_cells
+from .chunks import compute_chunk, plan_chunks
+from .spec import (
+    GRID_SET_KEYS,
+    Cell,
+    ExperimentSpec,
+    Grid,
+    apply_settings,
+    register_experiment,
 )
-FACTORS = STAGE1_FACTORS + STAGE2_FACTORS
-SHORT = {
-    "robot.detection": "detection",
-    "robot.collision_stop_s": "collision stop",
-    "opiga.crossover_first": "crossover first",
-    "opiga.energy_out": "energy out",
-    "opiga.zero_collision_fitness": "fitness at 0 collisions",
-    "robot.baseline_speed_mps": "baseline speed",
-}
+
 FIRST_VERSION = PROFILES / "paper-per-second.toml"  # the second level of stage 2
-DEFAULT_STORE = Path("runs") / "calibration" / "model-family"
 CALIBRATION_POPULATION = 10  # Table 2's cell: OPI-GA, RN, 10 robots, 20 s learning time
 CALIBRATION_LEARNING_S = 20.0
 FIT_XTOL = 0.01  # Brent's tolerance: on log10 of a probability or rate, in s of a dwell
@@ -142,10 +144,6 @@ class Variant:
         return KNOBS[self.detection]
 
 
-def _text(value) -> str:
-    return f"{value:g}" if isinstance(value, float) else str(value)
-
-
 def base_values(base: SimConfig) -> dict:
     """Every factor's value in `base` (factor key -> value)."""
     out = {}
@@ -153,17 +151,6 @@ def base_values(base: SimConfig) -> dict:
         section, name = key.split(".")
         out[key] = getattr(getattr(base, section), name)
     return out
-
-
-def variant_name(values: dict, base: dict) -> str:
-    """The name of the variant with factor values `values` in a study whose base config
-    has the factor values `base`."""
-    stop = float(values["robot.collision_stop_s"])
-    name = f"{values['robot.detection']}-stop{stop:g}s"
-    for key in STAGE2_FACTORS:
-        if values[key] != base[key]:
-            name += f"+{key.split('.')[1]}={_text(values[key])}"
-    return name
 
 
 def check_sweep(sweep) -> None:
@@ -284,7 +271,6 @@ def calibration_cell(g: Grid, variant: Variant, value: float, kind: str, algorit
 
 def simulate_cells(cells, g: Grid, arch: str) -> pd.DataFrame:
     """The trials table of `cells`, computed here as a sweep's chunks would compute them."""
-    from .chunks import compute_chunk, plan_chunks
 
     budget = max(g.sweep.memory_budget_mb, CALIBRATION_BUDGET_MB)
     parts = [
@@ -304,7 +290,6 @@ def fit_knob(mean_at, knob: str, target: float, xtol: float = FIT_XTOL):
         order tried; bracketed False when the bracket's ends lie on one side of the
         target, the value then the end nearer to it.
     """
-    from ..tools.calibrate import BRACKETS
 
     (lo, hi), log = BRACKETS[knob]
     to_value = (lambda x: float(10.0**x)) if log else float
@@ -388,8 +373,6 @@ def fit_key(g: Grid, variant: Variant) -> str:
     variant's settings (its knob at "always"; the keys the grids set left out), the
     target, the trial counts, the screen's algorithms, the bracket and tolerance; for the
     default variant, the base's knob value, which it keeps instead of a fit."""
-    from ..tools.calibrate import BRACKETS, TARGET
-    from ..tools.sweep import GRID_SET_KEYS
 
     config = apply_settings(
         g.base, variant.settings + knob_settings(variant.detection, _always(variant))
@@ -422,9 +405,6 @@ def fit_variant(g: Grid, variant: Variant, arch: str, key: str) -> str:
     keeps the base config's knob (`base_knob`: its profile was fitted by
     `opiga_ti.tools.calibrate`), so its cells are the paper experiments' own; it is only
     screened (``fitted = false``, no evaluations)."""
-    from ..core.version import __version__
-    from ..results.folder import git_revision
-    from ..tools.calibrate import PAPER_STDEV, TARGET, profile_text, toml_tables
 
     s = g.sweep
     t0 = time.perf_counter()
@@ -488,11 +468,6 @@ def store_folder(sweep) -> Path:
     return Path(sweep.model_family_store) if sweep.model_family_store else DEFAULT_STORE
 
 
-def run_profiles(run_dir: Path) -> Path:
-    """Where a run keeps its variants' profiles."""
-    return Path(run_dir) / EXPERIMENT / "profiles"
-
-
 def variant_profile(g: Grid, variant: Variant, context) -> dict:
     """`variant`'s fitted profile (``profile`` and ``screen`` tables): read from the run
     folder or the store, else fitted (only inside a sweep: `context` is its (run folder,
@@ -501,7 +476,6 @@ def variant_profile(g: Grid, variant: Variant, context) -> dict:
     Raises:
         ConfigError: no profile and no sweep to fit one in; or an unreadable profile.
     """
-    from ..results.folder import write_atomic
 
     key = fit_key(g, variant)
     file = f"{variant.name}-{key}.toml"
@@ -541,7 +515,6 @@ def variant_cells(g: Grid, variant: Variant, value: float) -> list[Cell]:
     grids' cells with the variant's settings, at most ``model_family_trials`` trials each
     except in the default variant, whose cells are the experiments' own (all their
     trials), so its verdicts are the agreement table's."""
-    from .builtin import _comparison_cells, _encounter_cells, _generalization_cells
 
     settings = variant.settings + knob_settings(variant.detection, value)
     cap = None if is_default(g, variant) else g.sweep.model_family_trials
@@ -582,350 +555,10 @@ def cells(g: Grid) -> list[Cell]:
 
 # -------------------------------------------------------------------------------- analysis
 
-FACTOR_COLUMNS = [setting_column(k) for k in FACTORS]
 
-
-def _base_of(manifest: dict) -> dict:
-    sim = manifest.get("resolved_config", {}).get("sim", {})
-    out = {}
-    for key in FACTORS:
-        section, name = key.split(".")
-        default = getattr(getattr(SimConfig(), section), name)
-        out[key] = sim.get(section, {}).get(name, default)
-    return out
-
-
-def run_variants(trials: pd.DataFrame, base: dict) -> pd.DataFrame:
-    """One row per variant of a model-family trials table: variant (its name), stage,
-    parent, every factor (its column name), knob (the detection knob's name) and value
-    (the fitted knob); stage 1 first (detections in `config.DETECTIONS` order, stops
-    ascending), then each stage-2 design."""
-    missing = [c for c in FACTOR_COLUMNS if c not in trials]
-    if missing:
-        raise ConfigError(f"the model-family trials have no column {missing[0]}")
-    rows = []
-    for _, r in trials.drop_duplicates(FACTOR_COLUMNS).iterrows():
-        values = {k: r[setting_column(k)] for k in FACTORS}
-        values = {k: float(v) if isinstance(v, float | np.floating) else v
-                  for k, v in values.items()}  # fmt: skip
-        high = [k for k in STAGE2_FACTORS if values[k] != base[k]]
-        parent = {**values, **{k: base[k] for k in STAGE2_FACTORS}}
-        rows.append(
-            {
-                "variant": variant_name(values, base),
-                "stage": 2 if high else 1,
-                "parent": variant_name(parent, base) if high else "",
-                **{setting_column(k): values[k] for k in FACTORS},
-                "knob": KNOBS[values["robot.detection"]],
-                "value": float(r["recognition"]),
-                "high": ", ".join(f"{SHORT[k]} {_text(values[k])}" for k in high),
-            }
-        )
-
-    def order(row):
-        detection = DETECTIONS.index(row[setting_column("robot.detection")])
-        stop = row[setting_column("robot.collision_stop_s")]
-        return (row["stage"], detection, stop, row["high"].count(",") + bool(row["high"]),
-                row["variant"])  # fmt: skip
-
-    return pd.DataFrame(sorted(rows, key=order))
-
-
-def _of_variant(df: pd.DataFrame, row) -> pd.DataFrame:
-    mask = np.ones(len(df), bool)
-    for col in FACTOR_COLUMNS:
-        mask &= (df[col] == row[col]).to_numpy()
-    return df[mask]
-
-
-def variant_claims(trials: pd.DataFrame, generations, base: dict, claims=None) -> pd.DataFrame:
-    """Every claim in every variant, by `paper.agreement` on the variant's tables (its
-    trials split by experiment into comparison, generalization and encounters).
-
-    Args:
-        trials, generations: the model-family experiment's tables (generations or None).
-        base: factor key -> value of the study's base config (`base_values`).
-        claims: (claim, check) pairs; default every registered experiment's.
-
-    Returns:
-        `paper.AGREEMENT_COLUMNS` with variant, stage and parent in front: one row per
-        variant, claim and metric.
-    """
-    from ..analysis.paper import agreement
-    from .spec import all_claims
-
-    claims = all_claims() if claims is None else claims
-    parts = []
-    for _, v in run_variants(trials, base).iterrows():
-        t = _of_variant(trials, v)
-        tables = {name: d for name, d in t.groupby("experiment")}
-        gens = {}
-        if generations is not None and not generations.empty:
-            gens = {name: d for name, d in _of_variant(generations, v).groupby("experiment")}
-        a = agreement(tables, claims, gens)
-        a.insert(0, "parent", v["parent"])
-        a.insert(0, "stage", v["stage"])
-        a.insert(0, "variant", v["variant"])
-        parts.append(a)
-    return pd.concat(parts, ignore_index=True)
-
-
-def _shares(rows: pd.DataFrame, column: str) -> dict:
-    """Level -> (variants where the claim holds, variants tested) over `rows`."""
-    return {
-        level: (int((g["holds"] == "holds").sum()), len(g))
-        for level, g in sorted(rows.groupby(column), key=lambda kv: str(kv[0]))
-    }
-
-
-def deciding_readings(rows: pd.DataFrame, variants: pd.DataFrame) -> str:
-    """The readings that decide a claim: a factor whose levels hold the claim in
-    different shares of the variants tested at them, over stage 1 (detection x stop)
-    and over each stage-2 design (its parent and its runs); both designs are balanced,
-    so every other factor's levels weigh alike at each level. `rows`: one claim's
-    tested rows on one metric."""
-    rows = rows.merge(variants, on=["variant", "stage", "parent"])
-    parts = []
-    designs = [("", rows[rows["stage"] == 1], STAGE1_FACTORS)]
-    for parent in dict.fromkeys(rows.loc[rows["stage"] == 2, "parent"]):
-        design = rows[(rows["parent"] == parent) | (rows["variant"] == parent)]
-        designs.append((f" (in {parent})", design, STAGE2_FACTORS))
-    for where, design, factors in designs:
-        for key in factors:
-            shares = _shares(design, setting_column(key))
-            if len(shares) > 1 and len({h / n for h, n in shares.values()}) > 1:
-                levels = ", ".join(f"{_text(k)} {h}/{n}" for k, (h, n) in shares.items())
-                parts.append(f"{SHORT[key]}{where}: {levels}")
-    return "; ".join(parts) or "none"
-
-
-HOLDS_IN_ALL = "holds in every variant"
-HOLDS_IN_SOME = "holds in some readings"
-IN_NONE = "not reproducible in this model family"
-UNTESTED = "not tested in this study"
-
-
-def family_summary(claims: pd.DataFrame, variants: pd.DataFrame, default: str | None,
-                   metric: str = "collected") -> pd.DataFrame:  # fmt: skip
-    """Per claim on `metric`: variants where it holds / fails / is inconclusive (of those
-    tested), its status (`HOLDS_IN_ALL`, `HOLDS_IN_SOME`, `IN_NONE` or `UNTESTED`), what
-    the `default` variant's interval says, and the readings that decide it."""
-    from ..analysis.paper import FAILS, HOLDS, INCONCLUSIVE
-
-    rows = []
-    on = claims[claims["metric"] == metric]
-    for claim in dict.fromkeys(on["claim"]):
-        c = on[on["claim"] == claim]
-        tested = c[c["holds"].isin([HOLDS, FAILS, INCONCLUSIVE])]
-        n_holds = int((tested["holds"] == HOLDS).sum())
-        status = UNTESTED if tested.empty else IN_NONE if n_holds == 0 else HOLDS_IN_SOME
-        if n_holds and n_holds == len(tested):
-            status = HOLDS_IN_ALL
-        at_default = c.loc[c["variant"] == default, "holds"]
-        rows.append(
-            {
-                "claim": claim,
-                "holds": n_holds,
-                "fails": int((tested["holds"] == FAILS).sum()),
-                "inconclusive": int((tested["holds"] == INCONCLUSIVE).sum()),
-                "tested": len(tested),
-                "status": status,
-                "default variant": at_default.iloc[0] if len(at_default) else "not in the study",
-                "decided by": deciding_readings(tested, variants) if len(tested) else "",
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def _data(run):
-    """(trials, generations, base factor values, default variant name) of a run's study."""
-    from ..figures.plots import Skip
-
-    if EXPERIMENT not in run.trials:
-        raise Skip("no complete model-family experiment")
-    base = _base_of(run.manifests.get(EXPERIMENT, {}))
-    trials = run.trials[EXPERIMENT]
-    return trials, run.generations.get(EXPERIMENT), base, variant_name(base, base)
-
-
-def labels(variants: pd.DataFrame) -> list[str]:
-    """Short labels of `run_variants`' rows for a figure: "per_sighting, 1 s" and, for
-    stage 2, each factor at its high level on a line of its own."""
-    out = []
-    for _, v in variants.iterrows():
-        stop = _text(v[setting_column("robot.collision_stop_s")])
-        text = f"{v[setting_column('robot.detection')]}, {stop} s"
-        out.append(text + "".join(f"\n{h}" for h in v["high"].split(", ") if h))
-    return out
-
-
-COLOURS = {"holds": "#2ca02c", "fails": "#d62728", "inconclusive": "#bdbdbd"}
-
-
-def fig_model_family(run):
-    """Claims (rows) x variants (columns): what each claim's 95 % interval says on
-    objects collected in each variant (holds / fails / inconclusive; white: not tested)."""
-    from matplotlib.colors import ListedColormap
-    from matplotlib.patches import Patch
-
-    from ..figures.plots import new_figure
-
-    trials, generations, base, default = _data(run)
-    variants = run_variants(trials, base)
-    claims = variant_claims(trials, generations, base)
-    on = claims[claims["metric"] == "collected"]
-    names = list(dict.fromkeys(on["claim"]))
-    codes = {"holds": 0, "fails": 1, "inconclusive": 2}
-    grid = np.full((len(names), len(variants)), 3)
-    for i, claim in enumerate(names):
-        c = on[on["claim"] == claim].set_index("variant")["holds"]
-        for j, v in enumerate(variants["variant"]):
-            grid[i, j] = codes.get(c.get(v), 3)
-    fig = new_figure(4.5 + 0.55 * len(variants), 1.8 + 0.32 * len(names))
-    ax = fig.subplots()
-    cmap = ListedColormap([COLOURS["holds"], COLOURS["fails"], COLOURS["inconclusive"], "white"])
-    ax.imshow(grid, cmap=cmap, vmin=0, vmax=3, aspect="auto")
-    ax.set_yticks(range(len(names)), names, fontsize=7)
-    marks = [
-        text + (" *" if name == default else "")
-        for text, name in zip(labels(variants), variants["variant"], strict=True)
-    ]
-    ax.set_xticks(range(len(variants)), marks, fontsize=6, rotation=90)
-    ax.set_xticks(np.arange(-0.5, len(variants)), minor=True)
-    ax.set_yticks(np.arange(-0.5, len(names)), minor=True)
-    ax.grid(which="minor", color="0.85", lw=0.5)
-    ax.tick_params(which="minor", length=0)
-    n1 = int((variants["stage"] == 1).sum())
-    if n1 < len(variants):
-        ax.axvline(n1 - 0.5, color="black", lw=1.2)
-    ax.legend(handles=[Patch(color=c, label=k) for k, c in COLOURS.items()]
-              + [Patch(facecolor="white", edgecolor="0.6", label="not tested")],
-              fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # fmt: skip
-    ax.set_title("Model family: each claim's 95 % interval on objects collected, per variant")
-    trials_per_cell = int(trials.groupby(["experiment", "phase", "env", "algorithm", "population",
-                                          *FACTOR_COLUMNS]).size().min())  # fmt: skip
-    caption = (
-        f"The paper's claims (rows) in each variant of the model family (columns; * the "
-        f"default readings; left of the black line stage 1, detection model x collision "
-        f"stop, right of it the stage-2 designs), each recalibrated to Table 2's cell; "
-        f"green: the claim's interval supports it, red: contradicts it, grey: "
-        f"inconclusive, white: its grid is not in the study. At least {trials_per_cell} "
-        f"trials per cell, the same trial seeds in every variant."
+register_experiment(
+    ExperimentSpec(
+        EXPERIMENT, "beyond paper", "the claims in every reading of the paper, recalibrated",
+        cells, default=False,
     )
-    return fig, caption
-
-
-def _effect_text(r) -> str:
-    if not math.isfinite(r.effect):
-        return r.holds
-    if not math.isfinite(r.lo):
-        return f"{r.effect:+.2f} [n/a] {r.holds}"
-    return f"{r.effect:+.2f} [{r.lo:+.2f}, {r.hi:+.2f}] {r.holds}"
-
-
-def variant_table(run, variants: pd.DataFrame, default: str) -> pd.DataFrame:
-    """Each variant's fitted knob, its calibration check and its screen, from its profile
-    under the run folder (else in the store): the one whose knob value the trials ran at.
-    The `default` variant's name is marked " *"."""
-    sweep = run.manifests.get(EXPERIMENT, {}).get("resolved_config", {}).get("sweep", {})
-    store = Path(sweep.get("model_family_store") or DEFAULT_STORE)
-    found = {}
-    paths = [p for folder in (store, run_profiles(run.root)) for p in sorted(folder.glob("*.toml"))]
-    for path in paths:  # the run folder's last: its profiles win
-        try:
-            data = read_toml(path, "model-family profile")
-        except ConfigError:
-            continue
-        p = data.get("profile", {})
-        found[(p.get("variant"), p.get("value"))] = data
-    rows = []
-    for _, v in variants.iterrows():
-        data = found.get((v["variant"], v["value"]), {})
-        p, s = data.get("profile", {}), data.get("screen", {})
-        rows.append(
-            {
-                "variant": v["variant"] + (" *" if v["variant"] == default else ""),
-                "stage": int(v["stage"]),
-                "knob": f"{v['knob']} = {v['value']:.4g}",
-                "bracketed": p.get("bracketed", ""),
-                "OPI-GA at Table 2's cell": (
-                    f"{p['achieved_mean']:.2f} +- {p['achieved_se']:.2f}" if p else "no profile"
-                ),
-                "screen: best - worst": (
-                    f"{s['best']} - {s['worst']} {s['spread']:+.2f} "
-                    f"[{s['spread_lo']:+.2f}, {s['spread_hi']:+.2f}]"
-                    if s
-                    else ""
-                ),
-                "ANOVA p": s.get("anova_p", math.nan),
-                "separate": s.get("separates", ""),
-            }
-        )
-    return pd.DataFrame(rows)
-
-
-def report_section(run) -> str:
-    """The report's model-family section; also writes ``figures/tables/model_family_*.csv``
-    (every claim's evidence in every variant, the summary, the variants)."""
-    from ..analysis.paper import EQUIVALENCE_MARGIN
-    from ..analysis.report import md_table
-    from ..tools.calibrate import TARGET
-
-    trials, generations, base, default = _data(run)
-    variants = run_variants(trials, base)
-    claims = variant_claims(trials, generations, base)
-    summary = family_summary(claims, variants, default)
-    table = variant_table(run, variants, default)
-    tables = run.root / "figures" / "tables"
-    tables.mkdir(parents=True, exist_ok=True)
-    claims.to_csv(tables / "model_family_claims.csv", index=False)
-    summary.to_csv(tables / "model_family_summary.csv", index=False)
-    table.to_csv(tables / "model_family_variants.csv", index=False)
-    on = claims[claims["metric"] == "collected"]
-    wide = on.assign(text=[_effect_text(r) for r in on.itertuples(index=False)])
-    wide = wide.pivot(index="claim", columns="variant", values="text")
-    wide = wide.reindex(index=list(dict.fromkeys(on["claim"])), columns=list(variants["variant"]))
-    wide.columns = [v + (" *" if v == default else "") for v in wide.columns]
-    n_cell = trials.groupby(["experiment", "phase", "env", "algorithm", "population",
-                             *FACTOR_COLUMNS]).size()  # fmt: skip
-    parents = sorted(set(variants.loc[variants["stage"] == 2, "parent"]))
-
-    def listed(status):
-        names = summary.loc[summary["status"] == status, "claim"]
-        return "\n".join(f"- {c}" for c in names) or "- none"
-
-    default_rows = on[on["variant"] == default][["claim", "verdict", "holds", "evidence"]]
-    out = [
-        "## Model family: which claims hold in which readings\n",
-        f"{len(variants)} variants of the model (`--experiment model-family`, "
-        "docs/model-family.md): stage 1 crosses the detection model with the collision "
-        "stop; stage 2 is a two-level design over further readings (low: the defaults, high: "
-        "the first version's) in the stage-1 variants where the algorithms separate (a "
-        "one-way ANOVA of objects collected across the algorithms in Table 2's cell rejects "
-        f"equal means at alpha {ALPHA}). Stage-2 parents: {', '.join(parents) or 'none'}. "
-        "Every variant's detection knob is refitted so that OPI-GA collects the paper's "
-        f"{TARGET:.2f} in Table 2's cell (RN, 10 robots, 20 s), but the default variant's, "
-        "which keeps the base config's (so its cells and verdicts are the paper "
-        "experiments' own); then the comparison, "
-        f"generalization and encounters grids run with {n_cell.min()}-{n_cell.max()} trials "
-        "per cell, the same trial seeds in every variant. Each claim is checked as in the "
-        "agreement table (the same code): 'holds' means its 95 % interval supports it (90 % "
-        f"for the TOST equivalence, margin {EQUIVALENCE_MARGIN:.0%}), 'fails' that it "
-        "contradicts it. The default variant is marked *; the knob's value, the calibration "
-        "check on fresh trials and the screen are per variant below.\n",
-        md_table(table) + "\n",
-        "### Claims across the family (objects collected)\n",
-        md_table(summary) + "\n",
-        "**Hold in some readings (not in all):**\n\n" + listed(HOLDS_IN_SOME) + "\n",
-        "**Hold in every variant:**\n\n" + listed(HOLDS_IN_ALL) + "\n",
-        "**Not reproducible in this model family** (tested, holding in no variant):\n\n"
-        + listed(IN_NONE)
-        + "\n",
-        "**Not tested** (their grids are not run per variant):\n\n" + listed(UNTESTED) + "\n",
-        "### Each claim's effect [95 % interval] per variant\n",
-        md_table(wide.reset_index()) + "\n",
-        f"### Evidence in the default variant ({default})\n",
-        md_table(default_rows) + "\n",
-        "Every variant's evidence on both metrics: `figures/tables/model_family_claims.csv`.\n",
-    ]
-    return "\n".join(out)
+)  # fmt: skip

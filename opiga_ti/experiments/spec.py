@@ -40,7 +40,18 @@ from .. import controllers
 from ..config.sim import SimConfig
 from ..core.errors import ConfigError
 from ..core.values import Seed, Strict
+from ..results.folder import setting_column  # noqa: F401  (cells' columns)
 from ..world import environments
+
+# Top-level config keys the grids set per cell (a config file may not set them), and why.
+GRID_SET_KEYS = {
+    "env": "the grids set it per cell; list environments in [sweep] envs or scaling_envs",
+    "algorithm": "the grids set it per cell; list them in [sweep] algorithms or scaling_algorithms",
+    "n_robots": "the grids set it per cell; use the [sweep] *_population(s) keys",
+    "n_trials": "the grids set it per cell; use the [sweep] *_trials keys or --trials",
+    "trace_every": "use --trace-every",
+    "regenerate_layout": "every cell runs on the layout of its env_seed",
+}
 
 
 @dataclass(frozen=True)
@@ -178,11 +189,6 @@ class Cell:
     settings: tuple = ()
 
 
-def setting_column(key: str) -> str:
-    """The table column of a cell setting: "layout.cars" -> "layout_cars"."""
-    return key.replace(".", "_")
-
-
 def apply_settings(config: SimConfig, settings) -> SimConfig:
     """`config` with each ("section.key", value) of a cell's settings set (values checked
     by the section's dataclass)."""
@@ -311,33 +317,22 @@ class Grid:
 
 @dataclass(frozen=True)
 class ExperimentSpec:
-    """One experiment: its grid, its figures and the paper's claims it tests.
+    """One experiment: its name, what of the paper it reproduces and its grid. (Its claims
+    register in `opiga_ti.analysis.claims`, its figures in `opiga_ti.figures.registry`.)
 
     Attributes:
         name: the name `--experiment` takes; its folder in a run.
         paper: what of the paper it reproduces ("Tables 2-4"), or "beyond paper".
         description: one line for `--list`.
         cells: ``cells(grid: Grid) -> list[Cell]``.
-        figures: ``(file name, "module:function")`` pairs; the function takes the run's
-            `RunData` (and the environment, for a file name "per env") and returns
-            (Figure, caption). Functions are imported only when figures are drawn.
-        claims: ``(claim, check)`` pairs; ``check(tables, metric)`` returns (verdict,
-            evidence) or raises `opiga_ti.analysis.paper.MissingData`.
         default: run when no `--experiment` is named (the paper's five).
-        report: ``"module:function"`` taking the experiment's trials table and returning a
-            markdown section of ``report.md`` (title included), or None.
-        report_run: the report function takes the run's `RunData` instead.
     """
 
     name: str
     paper: str
     description: str
     cells: Callable
-    figures: tuple = ()
-    claims: tuple = ()
     default: bool = True
-    report: str | None = None
-    report_run: bool = False
 
 
 REGISTRY: dict[str, ExperimentSpec] = {}
@@ -356,11 +351,6 @@ def experiment_names() -> tuple[str, ...]:
 
 def default_experiments() -> tuple[str, ...]:
     return tuple(n for n, spec in REGISTRY.items() if spec.default)
-
-
-def all_claims() -> list:
-    """Every registered experiment's claims, in registry order."""
-    return [claim for spec in REGISTRY.values() for claim in spec.claims]
 
 
 def build(name: str, base: SimConfig, sweep: SweepConfig, run: tuple | None = None) -> Experiment:

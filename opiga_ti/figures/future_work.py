@@ -15,6 +15,7 @@ from ..results.folder import RunData
 from ..world import environments
 from ..world.environments import title as env_title
 from .plots import Skip, bars, new_figure, objects_line
+from .registry import figure, report_section
 
 CARS = "layout_cars"
 FITNESS = "opiga_fitness"
@@ -62,6 +63,7 @@ def traffic_effects(trials: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+@figure("traffic", "fig_traffic.png")
 def fig_traffic(data: RunData):
     """Objects collected and collisions against the number of cars, per algorithm."""
     t = _table(data.trials["traffic"], "traffic", CARS)
@@ -90,6 +92,7 @@ def fig_traffic(data: RunData):
     return fig, caption
 
 
+@report_section("traffic")
 def traffic_section(trials: pd.DataFrame) -> str:
     effects = traffic_effects(trials)
     return (
@@ -130,6 +133,7 @@ def fitness_effects(trials: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
+@figure("fitness", "fig_fitness.png")
 def fig_fitness(data: RunData):
     """Objects collected with individual and collective fitness, per environment and
     population."""
@@ -162,6 +166,7 @@ def fig_fitness(data: RunData):
     return fig, caption
 
 
+@report_section("fitness")
 def fitness_section(trials: pd.DataFrame) -> str:
     effects = fitness_effects(trials)
     return (

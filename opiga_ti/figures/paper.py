@@ -22,6 +22,7 @@ from ..world.environments import title as env_title
 from ..world.layouts import Layout
 from .arena import draw_layout, save_layouts_png
 from .plots import Skip, bars, n_text, new_figure, objects_line, robot_colour
+from .registry import env_figure, figure
 
 GENES = ("speed", "reward", "penalty", "threshold")
 
@@ -101,6 +102,7 @@ def _gene_max(data: RunData) -> dict[str, float]:
     return {g: float(cfg.get(f"{g}_max", default[g])) for g in GENES}
 
 
+@figure("learning-time", "fig_t2-4_learning_time.png")
 def fig_learning(data: RunData):
     """Tables 2-4 as a figure: mean ± SD per learning time, and time to half."""
     t = data.trials["learning-time"]
@@ -137,6 +139,7 @@ def fig_learning(data: RunData):
     return fig, caption
 
 
+@figure("comparison")
 def fig_comparison(data: RunData, env: str):
     """Figs. 3-5: collections per algorithm and population, and time to half."""
     t = data.trials["comparison"]
@@ -167,6 +170,7 @@ def fig_comparison(data: RunData, env: str):
     return fig, caption
 
 
+@figure("generalization")
 def fig_generalization(data: RunData, env: str):
     """Figs. 6-8: per algorithm, seed 11 vs seed 15 side by side."""
     t = data.trials["generalization"]
@@ -205,6 +209,7 @@ def fig_generalization(data: RunData, env: str):
     return fig, caption
 
 
+@figure("behaviour", "fig02_genes.png")
 def fig_genes(data: RunData):
     """Fig. 2: per-robot gene trajectories of the median population-15 behaviour trial."""
     _row, tr, note = _median_trial(data, 15)
@@ -226,6 +231,7 @@ def fig_genes(data: RunData):
     return fig, f"Fig. 2: gene trajectories per robot; {note}."
 
 
+@figure("behaviour", "fig09_behaviour.png")
 def fig_behaviour(data: RunData):
     """Fig. 9: (a) strategy PMF per robot over time, (b) gene means ± SD over robots."""
     _row, tr, note = _median_trial(data, 10)
@@ -253,6 +259,7 @@ def fig_behaviour(data: RunData):
     return fig, f"Fig. 9: strategy PMF and gene progression; {note}."
 
 
+@figure("behaviour", "fig10_encounters_paths.png")
 def fig_paths(data: RunData):
     """Fig. 10: (a) fitter encounters per generation, (b) generation-end positions per robot."""
     row, tr, note = _median_trial(data, 10)
@@ -315,6 +322,7 @@ def _zoom(axes, t_full: float, duration: float) -> str:
     return f" (first {right:g} s of {duration:g} s shown)"
 
 
+@figure("encounters", "fig11_encounters_good.png")
 def fig_encounter_stats(data: RunData):
     """Fig. 11: encounters and fitter encounters per generation of the good trial."""
     ((row, tr, desc), _), n = _good_bad(data)
@@ -330,6 +338,7 @@ def fig_encounter_stats(data: RunData):
     return fig, f"Fig. 11: encounters of the {desc}, best by collected (then time to half) of {n}."
 
 
+@figure("encounters", "fig12_collections_good.png")
 def fig_collections(data: RunData):
     """Fig. 12: cumulative deliveries over time (sum over robots) of the good trial."""
     ((row, tr, desc), _), n = _good_bad(data)
@@ -356,6 +365,7 @@ def fig_collections(data: RunData):
     return fig, f"Fig. 12: deliveries over time of the {desc}, best of {n}."
 
 
+@figure("encounters", "fig13_good_bad.png")
 def fig_good_bad(data: RunData):
     """Fig. 13: fitter encounters per generation and deliveries, good vs bad trial."""
     picks, n = _good_bad(data)
@@ -403,25 +413,3 @@ def fig_layouts(data: RunData, path: Path) -> str:
     save_layouts_png(layouts, path)
     seeds = ", ".join(f"{env_title(lay.env)} seed {lay.env_seed}" for lay in layouts)
     return f"Fig. 1: the layouts used ({seeds})."
-
-
-def env_figure(kind: str, env: str) -> tuple[str, str]:
-    """(file name, figure label) of the `kind` ("comparison" or "generalization") figure
-    of an environment: the paper's number for its three, else a name of its own."""
-    nums = environments.get(env).paper_figures if env in environments.names() else None
-    if nums is None:
-        return f"fig_{kind}_{env}.png", kind.capitalize()
-    n = nums[kind == "generalization"]
-    return (
-        f"fig0{n}_{env}.png" if kind == "comparison" else f"fig0{n}_{kind}_{env}.png"
-    ), f"Fig. {n}"
-
-
-def products(name: str, envs=environments.PAPER) -> list[str]:
-    """The figures experiment `name` declares (per-environment ones for `envs`)."""
-    from ..experiments.spec import REGISTRY
-
-    out = []
-    for file, _ in REGISTRY[name].figures:
-        out += [env_figure(name, e)[0] for e in envs] if file == "per env" else [file]
-    return out + (["tables/learning_time_*.csv"] if name == "learning-time" else [])

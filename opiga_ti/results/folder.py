@@ -25,6 +25,11 @@ PAPER_EXPERIMENTS = ("learning-time", "comparison", "generalization", "behaviour
 NOT_EXPERIMENTS = ("figures",)  # folders of a run that hold no experiment
 
 
+def setting_column(key: str) -> str:
+    """The table column of a cell setting: "layout.cars" -> "layout_cars"."""
+    return key.replace(".", "_")
+
+
 def write_atomic(path: Path, write) -> None:
     """Call write(tmp_path), then rename onto `path` (no half-written files)."""
     path.parent.mkdir(parents=True, exist_ok=True)

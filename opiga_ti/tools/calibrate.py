@@ -18,7 +18,6 @@ out-of-sample checks of the fitted model.
 from __future__ import annotations
 
 import copy
-import json
 import math
 import sys
 from datetime import date
@@ -27,7 +26,8 @@ from pathlib import Path
 from scipy.optimize import brentq
 from tqdm import tqdm
 
-from ..config.regimes import PROFILES, REGIMES
+from ..analysis.paper import PAPER_STDEV, TARGET
+from ..config.regimes import PROFILES, REGIMES, profile_text
 from ..config.sim import SimConfig
 from ..core.cli import (
     add_arch_option,
@@ -38,24 +38,15 @@ from ..core.cli import (
     make_parser,
     run_cli,
 )
-from ..core.detection import KNOBS
+from ..core.detection import BRACKETS, KNOBS
 from ..core.rng import string_key, trial_seeds
 from ..core.values import merge, read_toml
 from ..core.version import __version__
+from ..results.folder import git_revision
 from ..sim.simulator import simulate
-from .sweep import git_revision
 
-TARGET = 1.90  # Table 2: OPI-GA, RN, 10 robots, learning time 20 s, mean collected
-PAPER_STDEV = 1.348  # Table 2, the same cell
 HEADINGS_OF = {"paper": "compass4", "ideal": "continuous"}
 DEFAULT_OUT = Path("runs") / "calibration" / "profile.toml"
-# Each knob's default bracket and whether it is searched on a log scale; recognition
-# falls as the dwell grows.
-BRACKETS = {
-    "recognition_per_s": ((1e-5, 0.1), True),
-    "recognition_per_sighting": ((1e-5, 1.0), True),
-    "recognition_dwell_s": ((0.0, 10.0), False),
-}
 
 
 def target_config(regime: str, n_trials: int, duration_s: float, value: float,
@@ -99,48 +90,6 @@ def fit_knob(regime, seeds, duration_s, target, bracket, log, arch, on_eval, set
     if g_lo == 0 or g_hi == 0:
         return to_value(lo) if g_lo == 0 else to_value(hi)
     return to_value(brentq(gap, lo, hi, xtol=1e-3, maxiter=40))
-
-
-def toml_value(v) -> str:
-    """A TOML literal of a config value (bool, int, float, str or a list of them)."""
-    if isinstance(v, bool):
-        return "true" if v else "false"
-    if isinstance(v, str):
-        return json.dumps(v)
-    if isinstance(v, (list, tuple)):
-        return "[" + ", ".join(toml_value(x) for x in v) + "]"
-    return repr(v)
-
-
-def toml_tables(data: dict, name: str) -> list[str]:
-    """Lines of the TOML table `name` holding `data` (nested dicts become sub-tables)."""
-    scalars = {k: v for k, v in data.items() if not isinstance(v, dict)}
-    lines = [f"[{name}]", *(f"{k} = {toml_value(v)}" for k, v in scalars.items()), ""]
-    for k, v in data.items():
-        if isinstance(v, dict):
-            lines += toml_tables(v, f"{name}.{k}")
-    return lines
-
-
-def profile_text(values: dict, settings: dict, evaluations: list) -> str:
-    """The profile as TOML (`regimes.load_profile` reads it): `values` in [profile], the
-    variant's config overrides in [settings], every knob value tried in [fit]."""
-    return (
-        "\n".join(
-            [
-                "# A paper-regime profile; written by python -m opiga_ti.calibrate.",
-                "# Fitted on Table 2 only (OPI-GA, RN, 10 robots, 20 s learning time).",
-                *toml_tables(values, "profile"),
-                *toml_tables(settings, "settings"),
-                "[fit]",
-                "# (knob value, mean collected) of every value tried, on the fit seeds",
-                "evaluations = [",
-                *(f"  [{value!r}, {mean!r}]," for value, mean in evaluations),
-                "]",
-            ]
-        )
-        + "\n"
-    )
 
 
 def variant_settings(config_path) -> dict:

@@ -49,6 +49,7 @@ from ..experiments.chunks import (
     write_chunk,
 )
 from ..experiments.spec import (
+    GRID_SET_KEYS,
     PRESET_REGIME,
     PRESETS,
     SweepConfig,
@@ -60,15 +61,6 @@ from ..experiments.spec import (
 from ..results.folder import chunk_file, git_revision, write_json, write_tables
 from ..world.environments import environment_from_file
 from .cli import add_extension_options, load_extensions
-
-GRID_SET_KEYS = {
-    "env": "the grids set it per cell; list environments in [sweep] envs or scaling_envs",
-    "algorithm": "the grids set it per cell; list them in [sweep] algorithms or scaling_algorithms",
-    "n_robots": "the grids set it per cell; use the [sweep] *_population(s) keys",
-    "n_trials": "the grids set it per cell; use the [sweep] *_trials keys or --trials",
-    "trace_every": "use --trace-every",
-    "regenerate_layout": "every cell runs on the layout of its env_seed",
-}
 
 
 def _fingerprint(resolved: dict) -> str:

@@ -1,0 +1,222 @@
+"""The model-family study's figure (claims x variants) and report section, from a run
+folder (`opiga_ti.analysis.model_family` does the analysis)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+from matplotlib.colors import ListedColormap
+from matplotlib.patches import Patch
+
+from ..analysis.model_family import (
+    DEFAULT_STORE,
+    EXPERIMENT,
+    FACTOR_COLUMNS,
+    HOLDS_IN_ALL,
+    HOLDS_IN_SOME,
+    IN_NONE,
+    UNTESTED,
+    base_of,
+    family_summary,
+    run_profiles,
+    run_variants,
+    value_text,
+    variant_claims,
+    variant_name,
+)
+from ..analysis.paper import EQUIVALENCE_MARGIN, TARGET
+from ..analysis.report import md_table
+from ..analysis.stats import ALPHA
+from ..core.errors import ConfigError
+from ..core.values import read_toml
+from ..results.folder import setting_column
+from .plots import Skip, new_figure
+from .registry import figure, report_section
+
+
+def _data(run):
+    """(trials, generations, base factor values, default variant name) of a run's study."""
+    if EXPERIMENT not in run.trials:
+        raise Skip("no complete model-family experiment")
+    base = base_of(run.manifests.get(EXPERIMENT, {}))
+    trials = run.trials[EXPERIMENT]
+    return trials, run.generations.get(EXPERIMENT), base, variant_name(base, base)
+
+
+def labels(variants: pd.DataFrame) -> list[str]:
+    """Short labels of `run_variants`' rows for a figure: "per_sighting, 1 s" and, for
+    stage 2, each factor at its high level on a line of its own."""
+    out = []
+    for _, v in variants.iterrows():
+        stop = value_text(v[setting_column("robot.collision_stop_s")])
+        text = f"{v[setting_column('robot.detection')]}, {stop} s"
+        out.append(text + "".join(f"\n{h}" for h in v["high"].split(", ") if h))
+    return out
+
+
+COLOURS = {"holds": "#2ca02c", "fails": "#d62728", "inconclusive": "#bdbdbd"}
+
+
+@figure(EXPERIMENT, "fig_model_family.png")
+def fig_model_family(run):
+    """Claims (rows) x variants (columns): what each claim's 95 % interval says on
+    objects collected in each variant (holds / fails / inconclusive; white: not tested)."""
+    trials, generations, base, default = _data(run)
+    variants = run_variants(trials, base)
+    claims = variant_claims(trials, generations, base)
+    on = claims[claims["metric"] == "collected"]
+    names = list(dict.fromkeys(on["claim"]))
+    codes = {"holds": 0, "fails": 1, "inconclusive": 2}
+    grid = np.full((len(names), len(variants)), 3)
+    for i, claim in enumerate(names):
+        c = on[on["claim"] == claim].set_index("variant")["holds"]
+        for j, v in enumerate(variants["variant"]):
+            grid[i, j] = codes.get(c.get(v), 3)
+    fig = new_figure(4.5 + 0.55 * len(variants), 1.8 + 0.32 * len(names))
+    ax = fig.subplots()
+    cmap = ListedColormap([COLOURS["holds"], COLOURS["fails"], COLOURS["inconclusive"], "white"])
+    ax.imshow(grid, cmap=cmap, vmin=0, vmax=3, aspect="auto")
+    ax.set_yticks(range(len(names)), names, fontsize=7)
+    marks = [
+        text + (" *" if name == default else "")
+        for text, name in zip(labels(variants), variants["variant"], strict=True)
+    ]
+    ax.set_xticks(range(len(variants)), marks, fontsize=6, rotation=90)
+    ax.set_xticks(np.arange(-0.5, len(variants)), minor=True)
+    ax.set_yticks(np.arange(-0.5, len(names)), minor=True)
+    ax.grid(which="minor", color="0.85", lw=0.5)
+    ax.tick_params(which="minor", length=0)
+    n1 = int((variants["stage"] == 1).sum())
+    if n1 < len(variants):
+        ax.axvline(n1 - 0.5, color="black", lw=1.2)
+    ax.legend(handles=[Patch(color=c, label=k) for k, c in COLOURS.items()]
+              + [Patch(facecolor="white", edgecolor="0.6", label="not tested")],
+              fontsize=7, loc="upper left", bbox_to_anchor=(1.0, 1.0))  # fmt: skip
+    ax.set_title("Model family: each claim's 95 % interval on objects collected, per variant")
+    trials_per_cell = int(trials.groupby(["experiment", "phase", "env", "algorithm", "population",
+                                          *FACTOR_COLUMNS]).size().min())  # fmt: skip
+    caption = (
+        f"The paper's claims (rows) in each variant of the model family (columns; * the "
+        f"default readings; left of the black line stage 1, detection model x collision "
+        f"stop, right of it the stage-2 designs), each recalibrated to Table 2's cell; "
+        f"green: the claim's interval supports it, red: contradicts it, grey: "
+        f"inconclusive, white: its grid is not in the study. At least {trials_per_cell} "
+        f"trials per cell, the same trial seeds in every variant."
+    )
+    return fig, caption
+
+
+def _effect_text(r) -> str:
+    if not math.isfinite(r.effect):
+        return r.holds
+    if not math.isfinite(r.lo):
+        return f"{r.effect:+.2f} [n/a] {r.holds}"
+    return f"{r.effect:+.2f} [{r.lo:+.2f}, {r.hi:+.2f}] {r.holds}"
+
+
+def variant_table(run, variants: pd.DataFrame, default: str) -> pd.DataFrame:
+    """Each variant's fitted knob, its calibration check and its screen, from its profile
+    under the run folder (else in the store): the one whose knob value the trials ran at.
+    The `default` variant's name is marked " *"."""
+    sweep = run.manifests.get(EXPERIMENT, {}).get("resolved_config", {}).get("sweep", {})
+    store = Path(sweep.get("model_family_store") or DEFAULT_STORE)
+    found = {}
+    paths = [p for folder in (store, run_profiles(run.root)) for p in sorted(folder.glob("*.toml"))]
+    for path in paths:  # the run folder's last: its profiles win
+        try:
+            data = read_toml(path, "model-family profile")
+        except ConfigError:
+            continue
+        p = data.get("profile", {})
+        found[(p.get("variant"), p.get("value"))] = data
+    rows = []
+    for _, v in variants.iterrows():
+        data = found.get((v["variant"], v["value"]), {})
+        p, s = data.get("profile", {}), data.get("screen", {})
+        rows.append(
+            {
+                "variant": v["variant"] + (" *" if v["variant"] == default else ""),
+                "stage": int(v["stage"]),
+                "knob": f"{v['knob']} = {v['value']:.4g}",
+                "bracketed": p.get("bracketed", ""),
+                "OPI-GA at Table 2's cell": (
+                    f"{p['achieved_mean']:.2f} +- {p['achieved_se']:.2f}" if p else "no profile"
+                ),
+                "screen: best - worst": (
+                    f"{s['best']} - {s['worst']} {s['spread']:+.2f} "
+                    f"[{s['spread_lo']:+.2f}, {s['spread_hi']:+.2f}]"
+                    if s
+                    else ""
+                ),
+                "ANOVA p": s.get("anova_p", math.nan),
+                "separate": s.get("separates", ""),
+            }
+        )
+    return pd.DataFrame(rows)
+
+
+@report_section(EXPERIMENT, run=True)
+def model_family_section(run) -> str:
+    """The report's model-family section; also writes ``figures/tables/model_family_*.csv``
+    (every claim's evidence in every variant, the summary, the variants)."""
+    trials, generations, base, default = _data(run)
+    variants = run_variants(trials, base)
+    claims = variant_claims(trials, generations, base)
+    summary = family_summary(claims, variants, default)
+    table = variant_table(run, variants, default)
+    tables = run.root / "figures" / "tables"
+    tables.mkdir(parents=True, exist_ok=True)
+    claims.to_csv(tables / "model_family_claims.csv", index=False)
+    summary.to_csv(tables / "model_family_summary.csv", index=False)
+    table.to_csv(tables / "model_family_variants.csv", index=False)
+    on = claims[claims["metric"] == "collected"]
+    wide = on.assign(text=[_effect_text(r) for r in on.itertuples(index=False)])
+    wide = wide.pivot(index="claim", columns="variant", values="text")
+    wide = wide.reindex(index=list(dict.fromkeys(on["claim"])), columns=list(variants["variant"]))
+    wide.columns = [v + (" *" if v == default else "") for v in wide.columns]
+    n_cell = trials.groupby(["experiment", "phase", "env", "algorithm", "population",
+                             *FACTOR_COLUMNS]).size()  # fmt: skip
+    parents = sorted(set(variants.loc[variants["stage"] == 2, "parent"]))
+
+    def listed(status):
+        names = summary.loc[summary["status"] == status, "claim"]
+        return "\n".join(f"- {c}" for c in names) or "- none"
+
+    default_rows = on[on["variant"] == default][["claim", "verdict", "holds", "evidence"]]
+    out = [
+        "## Model family: which claims hold in which readings\n",
+        f"{len(variants)} variants of the model (`--experiment model-family`, "
+        "docs/model-family.md): stage 1 crosses the detection model with the collision "
+        "stop; stage 2 is a two-level design over further readings (low: the defaults, high: "
+        "the first version's) in the stage-1 variants where the algorithms separate (a "
+        "one-way ANOVA of objects collected across the algorithms in Table 2's cell rejects "
+        f"equal means at alpha {ALPHA}). Stage-2 parents: {', '.join(parents) or 'none'}. "
+        "Every variant's detection knob is refitted so that OPI-GA collects the paper's "
+        f"{TARGET:.2f} in Table 2's cell (RN, 10 robots, 20 s), but the default variant's, "
+        "which keeps the base config's (so its cells and verdicts are the paper "
+        "experiments' own); then the comparison, "
+        f"generalization and encounters grids run with {n_cell.min()}-{n_cell.max()} trials "
+        "per cell, the same trial seeds in every variant. Each claim is checked as in the "
+        "agreement table (the same code): 'holds' means its 95 % interval supports it (90 % "
+        f"for the TOST equivalence, margin {EQUIVALENCE_MARGIN:.0%}), 'fails' that it "
+        "contradicts it. The default variant is marked *; the knob's value, the calibration "
+        "check on fresh trials and the screen are per variant below.\n",
+        md_table(table) + "\n",
+        "### Claims across the family (objects collected)\n",
+        md_table(summary) + "\n",
+        "**Hold in some readings (not in all):**\n\n" + listed(HOLDS_IN_SOME) + "\n",
+        "**Hold in every variant:**\n\n" + listed(HOLDS_IN_ALL) + "\n",
+        "**Not reproducible in this model family** (tested, holding in no variant):\n\n"
+        + listed(IN_NONE)
+        + "\n",
+        "**Not tested** (their grids are not run per variant):\n\n" + listed(UNTESTED) + "\n",
+        "### Each claim's effect [95 % interval] per variant\n",
+        md_table(wide.reset_index()) + "\n",
+        f"### Evidence in the default variant ({default})\n",
+        md_table(default_rows) + "\n",
+        "Every variant's evidence on both metrics: `figures/tables/model_family_claims.csv`.\n",
+    ]
+    return "\n".join(out)
