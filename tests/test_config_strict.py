@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 from opiga_ti import ConfigError, SimConfig
 from opiga_ti.config.sim import RobotConfig
 from opiga_ti.core.cli import run_cli
+from opiga_ti.core.values import read_toml
 from opiga_ti.experiments.spec import SweepConfig
 from opiga_ti.tools import sweep
 from opiga_ti.world.layouts import LayoutSpec
@@ -147,7 +148,7 @@ def test_any_toml_file_loads_to_a_valid_config_or_gives_one_error_line(tmp_path,
     path = tmp_path / "any.toml"
     path.write_text(text)
     try:
-        base, grid = sweep.load_config_file(str(path), *sweep.preset("paper"))
+        base, grid = sweep.apply_config(read_toml(str(path), "config file"), *sweep.preset("paper"))
     except ConfigError as exc:
         assert str(exc) and "\n" not in str(exc)
         return

@@ -13,6 +13,7 @@ from hypothesis import strategies as st
 from opiga_ti.config.regimes import in_regime
 from opiga_ti.config.sim import SimConfig
 from opiga_ti.core.cli import run_cli
+from opiga_ti.core.values import read_toml
 from opiga_ti.experiments import chunks as chunking
 from opiga_ti.experiments.spec import Cell, experiment_names, setting_column
 from opiga_ti.figures import build as figures
@@ -82,7 +83,8 @@ def split_run(tmp_path_factory):
 def test_split_chunks_give_every_planned_row(split_run, name):
     config, run = split_run
     paper, grid = sweep.preset("paper")
-    base, grid = sweep.load_config_file(config, in_regime(paper, "paper"), grid)
+    data = read_toml(config, "config file")
+    base, grid = sweep.apply_config(data, in_regime(paper, "paper"), grid)
     cells = sweep.build(name, base, grid).cells
     trials = pd.read_parquet(run / name / "trials.parquet")
     assert len(trials) == sum(c.n_trials for c in cells)

@@ -23,11 +23,6 @@ def register_claims(experiment: str, claims) -> None:
     CLAIMS[experiment] = claims
 
 
-def claims_of(experiment: str) -> tuple:
-    """The claims `experiment` tests (empty if none)."""
-    return CLAIMS.get(experiment, ())
-
-
 def all_claims() -> list:
     """Every experiment's claims, in the order their experiments were registered."""
     return [claim for claims in CLAIMS.values() for claim in claims]

@@ -70,7 +70,7 @@ class Sections:
     def __repr__(self) -> str:
         return f"Sections({dict(self._items)!r})"
 
-    def __deepcopy__(self, memo):
+    def __deepcopy__(self, _memo):
         return self
 
 

@@ -211,18 +211,14 @@ def run_experiment(
     return manifest
 
 
-def load_config_file(path: str, base: SimConfig, sweep: SweepConfig):
-    """Apply a TOML file: top-level keys and tables override SimConfig, `[sweep]` the grids.
+def apply_config(data: dict, base: SimConfig, sweep: SweepConfig):
+    """Apply a config file's tables (a dict, as read from TOML): top-level keys and tables
+    override SimConfig, `[sweep]` the grids.
 
     Raises:
-        ConfigError: unreadable or invalid TOML, an unknown key, a bad value, or a key
-            the grids set per cell (`GRID_SET_KEYS`).
+        ConfigError: an unknown key, a bad value, or a key the grids set per cell
+            (`GRID_SET_KEYS`).
     """
-    return apply_config(read_toml(path, "config file"), base, sweep)
-
-
-def apply_config(data: dict, base: SimConfig, sweep: SweepConfig):
-    """`load_config_file` for the tables already read (a dict, as from TOML)."""
     data = dict(data)
     for key, reason in GRID_SET_KEYS.items():
         if key in data:
