@@ -46,7 +46,13 @@ markdown_extensions:
   - toc:
       permalink: true
   - pymdownx.highlight
-  - pymdownx.superfences
+  - pymdownx.superfences:
+      # ```mermaid blocks become <pre class="mermaid">, which the theme draws. The
+      # format is superfences' default (fence_code_format), so no !!python/name tag:
+      # tests/test_docs_site.py reads this file with yaml.safe_load.
+      custom_fences:
+        - name: mermaid
+          class: mermaid
   - pymdownx.snippets:
       # paths in --8<-- lines are read from the repository root (CHANGELOG.md)
       base_path: ["."]
@@ -63,6 +69,7 @@ nav:
       - Scaling: results/#beyond-the-paper-scaling
       - Traffic and collective fitness: results/#beyond-the-paper-the-papers-future-work-traffic-collective-fitness
   - Extending: extending.md
+  - Architecture: architecture.md
   - Sweeps beyond one machine: distributed.md
   - Benchmarks: benchmarks.md
   - Outputs: outputs.md

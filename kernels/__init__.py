@@ -1,18 +1,25 @@
 """Taichi code only: fields, device functions and kernels of the foraging world."""
 
-from . import codes, traffic
+from . import codes, nests, traffic
 from .backend import ARCHES, ArchUnavailable, current_arch, init
-from .world import DETECTION_STATE, SpatialCapacity, TrafficCapacity, World
+from .feature import KernelFeature
+from .nests import NESTS
+from .traffic import TRAFFIC, TrafficCapacity
+from .world import DETECTION_STATE, SpatialCapacity, World
 
 __all__ = [
     "ARCHES",
     "ArchUnavailable",
     "DETECTION_STATE",
+    "KernelFeature",
+    "NESTS",
     "SpatialCapacity",
+    "TRAFFIC",
     "TrafficCapacity",
     "World",
     "codes",
     "current_arch",
     "init",
+    "nests",
     "traffic",
 ]

@@ -56,8 +56,7 @@ FP_CAMERA_RANGE = 5  # m, centre to object
 FP_CAMERA_COS = 6  # cos(half field of view)
 FP_PICKUP_DIST = 7  # m, centre to object centre
 FP_LED_RANGE = 8  # m, centre to centre
-FP_NEST_X = 9
-FP_NEST_Y = 10
+# 9, 10: free (once the single nest's centre; every nest is now in the `nest` field)
 FP_NEST_R = 11
 FP_CELL = 12  # m, obstacle grid cell
 FP_CRW_AHEAD = 13  # probability of keeping the heading

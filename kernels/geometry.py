@@ -13,7 +13,15 @@ Two representations, chosen per world at compile time (`w.spatial`):
 """
 
 from .backend import ti
-from .codes import FP_CLEAR_CAP, FP_INV_CELL, FP_RECT_BIN_INV, FP_SIDE, IP_GRID_N, IP_RECT_BINS
+from .codes import (
+    FP_CLEAR_CAP,
+    FP_INV_CELL,
+    FP_RADIUS,
+    FP_RECT_BIN_INV,
+    FP_SIDE,
+    IP_GRID_N,
+    IP_RECT_BINS,
+)
 
 SQRT_HALF = 0.70710678
 
@@ -226,3 +234,13 @@ def _func_block_runs(start: ti.template(), row, p, inv, n):
         first1 = start[row, (x0 + 1) * n + y_lo]
         count1 = start[row, (x0 + 1) * n + y_hi + 1] - first1
     return first0, count0, first1, count1
+
+
+@ti.func
+def _func_rays(w: ti.template(), p, d_f):
+    """Origins (on the body surface) and unit directions of the left, front and right
+    proximity rays of a robot at p heading d_f (kernels/sensing.py)."""
+    radius = w.fp[FP_RADIUS]
+    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
+    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
+    return p + radius * d_l, p + radius * d_f, p + radius * d_r, d_l, d_r

@@ -35,8 +35,6 @@ from .codes import (
     FP_NAV_CELL,
     FP_NAV_CELL_INV,
     FP_NEST_R,
-    FP_NEST_X,
-    FP_NEST_Y,
     FP_OBJ_BIN_INV,
     FP_PICKUP_DIST,
     FP_RADIUS,
@@ -68,7 +66,6 @@ from .geometry import (
 )
 from .rng import _func_pcg, _func_uniform
 from .steering import _func_steer
-from .traffic import _func_car_free, _func_cars_clear
 
 NO_CLAIM = 2**30
 STUCK_TURNS = 3
@@ -80,16 +77,17 @@ HOME_LEG_TOL = 0.05
 @ti.func
 def _func_line_of_sight(w: ti.template(), t, lay, p, q):
     """True when no static obstacle (always, between two points of an arena without
-    buildings: the walls bound a convex square) and no car lies on the segment p -> q."""
+    buildings: the walls bound a convex square) and no feature (a car) blocks the
+    segment p -> q."""
     free = 1
     if w.has_buildings[lay] == 1:
         dv = q - p
         dist = dv.norm()
         if dist > 1e-6:
             free = 1 if _func_trace_static(w, lay, p, dv / dist, dist) >= dist - 1e-3 else 0
-    if ti.static(w.has_cars):
+    for feature in ti.static(w.features):
         if free == 1:
-            free = _func_cars_clear(w, t, p, q)
+            free = feature.line_clear(w, t, p, q)
     return free
 
 
@@ -98,13 +96,10 @@ def _func_home_nest(w: ti.template(), lay, p):
     """(index, centre) of the nest a robot at p heads for: the only one, or the one its
     homing cell names (opiga_ti.world.grids.home_grids)."""
     k = 0
-    nest = ti.Vector([w.fp[FP_NEST_X], w.fp[FP_NEST_Y]])
-    if ti.static(w.multi_nest):  # layouts of one world may then have other nests
-        if w.n_nests[lay] > 1:
-            ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
-            k = w.nest_of[lay, ix, iy]
-        nest = w.nest[lay, k]
-    return k, nest
+    if w.n_nests[lay] > 1:
+        ix, iy = _func_bin(p, w.fp[FP_NAV_CELL_INV], w.ip[IP_NAV_N])
+        k = w.nest_of[lay, ix, iy]
+    return k, w.nest[lay, k]
 
 
 @ti.func
@@ -487,9 +482,9 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
             step_len = w.speed[t, i] * w.fp[FP_DT]
             new_p = p + step_len * w.dirv[t, i]
             free = 1 if _func_clearance(w, lay, new_p) >= radius else 0
-            if ti.static(w.has_cars):
-                if free == 1 and w.car_gap[t, i] < step_len + 1e-3:
-                    free = _func_car_free(w, t, new_p)
+            for feature in ti.static(w.features):
+                if free == 1:
+                    free = feature.move_free(w, t, i, new_p, step_len)
             if free == 1:
                 w.pos[t, i] = new_p
                 moved = step_len
@@ -504,6 +499,8 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                 w.stuck[t, i] += 1
     if w.avoid_timer[t, i] > 0:
         w.avoid_timer[t, i] -= 1
+    for feature in ti.static(w.features):
+        feature.moved(w, t, i, step, lay)
     w.pos_prev[t, i] = p
     ctrl.moved(w, t, i, moved)
 

@@ -26,8 +26,7 @@ from .codes import (
     IP_COLLISION_SENSE,
     IP_ENCOUNTERS_ON,
 )
-from .geometry import _func_clearance, _func_ray_circle, _func_trace_static
-from .traffic import _func_rays, _func_sense_cars
+from .geometry import _func_clearance, _func_ray_circle, _func_rays, _func_trace_static
 
 
 @ti.func
@@ -87,10 +86,9 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
         rd[0] = _func_trace_static(w, lay, o_l, d_l, srange)
         rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
         rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
-    if ti.static(w.has_cars):
-        rd, car_gap = _func_sense_cars(w, t, i, p, d_f, rd, 1e9)
-        w.car_gap[t, i] = car_gap
-        static_gap = ti.min(static_gap, car_gap)
+    for feature in ti.static(w.features):
+        rd, feature_gap = feature.sense(w, t, i, p, d_f, rd)
+        static_gap = ti.min(static_gap, feature_gap)
     return p, d_f, rd, static_gap
 
 

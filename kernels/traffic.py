@@ -23,6 +23,8 @@ farther than the reach, more than a step of each short of the car's bound (check
 when the run starts). So the results are those of testing everything every step.
 """
 
+from dataclasses import dataclass
+
 from .backend import ti
 from .codes import (
     FP_CAR_BIN_INV,
@@ -38,7 +40,9 @@ from .codes import (
     IP_CARS,
     IP_ROBOT_BINS,
 )
-from .geometry import SQRT_HALF, _func_bin, _func_block_runs, _func_ray_circle, _func_rotate
+from .controller import FieldSpec
+from .feature import KernelFeature
+from .geometry import _func_bin, _func_block_runs, _func_ray_circle, _func_rays
 
 
 @ti.func
@@ -262,18 +266,77 @@ def _func_cars_clear(w: ti.template(), t, p, q):
     return clear
 
 
-@ti.func
-def _func_rays(w: ti.template(), p, d_f):
-    """Origins (on the body surface) and unit directions of the left, front and right
-    proximity rays of a robot at p heading d_f (kernels/sensing.py's, here to keep the
-    imports one way)."""
-    radius = w.fp[FP_RADIUS]
-    d_l = _func_rotate(d_f, SQRT_HALF, SQRT_HALF)
-    d_r = _func_rotate(d_f, SQRT_HALF, -SQRT_HALF)
-    return p + radius * d_l, p + radius * d_f, p + radius * d_r, d_l, d_r
-
-
 def car_reach(robot_radius: float, sensor_range: float, camera_range: float, car_radius: float):
     """Centre distance (m) under which a robot can sense a car: a ray's end, the camera's
     line of sight to an object in range, or a body contact."""
     return max(robot_radius + sensor_range, camera_range) + car_radius
+
+
+@dataclass(frozen=True)
+class TrafficCapacity:
+    """Sizes of a world with cars: cars per trial, lanes per layout, car cells per side
+    (spatial worlds)."""
+
+    cars: int = 1
+    lanes: int = 1
+    bins: int = 1
+
+
+def _allocate(w, tc: TrafficCapacity) -> tuple:
+    """The cars' fields: lanes per layout, cars per trial, the car cells (spatial
+    worlds); returns the per-robot ones."""
+    f32, i32 = ti.f32, ti.i32
+    vec2 = ti.types.vector(2, f32)
+    T, L, C = w.n_trial_slots, w.n_layout_slots, tc.cars  # noqa: N806
+    w.lane = ti.field(ti.types.vector(4, f32), (L, tc.lanes))  # x0, y0, x1, y1 (m)
+    w.car_lane = ti.field(i32, (T, C))
+    w.car_dir = ti.field(i32, (T, C))  # +1 counter-clockwise, -1 clockwise
+    w.car_ahead = ti.field(i32, (T, C))  # the next car on its lane
+    w.car_s = ti.field(f32, (T, C))  # m of lane from its lower left corner
+    w.car_next = ti.field(f32, (T, C))  # scratch: arc length after this step
+    w.car_pos = ti.field(vec2, (T, C))  # m
+    w.car_stopped = ti.field(i32, (T, C))  # steps the car stood still
+    w.car_near = ti.field(i32, (T, C))  # grid worlds: a robot sensed it last step
+    w.car_snap = ti.field(vec2, (T, C))  # m, in car-cell order
+    w.car_snap_id = ti.field(i32, (T, C))  # the car in each slot of car_snap
+    car_cells = tc.bins**2
+    w.car_cell = ti.field(i32, (T, C))
+    w.car_start = ti.field(i32, (T, car_cells + 1))
+    # m from the robot's body to the nearest car it senses (sensing to its move), and
+    # the steps its car test may be skipped (no car within reach)
+    return (FieldSpec("car_gap", reset=1e9), FieldSpec("car_far", "i32"))
+
+
+def _covers(have: TrafficCapacity, want: TrafficCapacity) -> bool:
+    """`have` holds at least as many cars and lanes in as many car cells."""
+    return have.cars >= want.cars and have.lanes >= want.lanes and have.bins == want.bins
+
+
+@ti.func
+def _func_sense_traffic(w: ti.template(), t, i, p, d_f, rd):
+    """The sensing hook: readings lowered by the cars, and the body gap to the nearest
+    car (also kept for the move test)."""
+    rd, car_gap = _func_sense_cars(w, t, i, p, d_f, rd, 1e9)
+    w.car_gap[t, i] = car_gap
+    return rd, car_gap
+
+
+@ti.func
+def _func_move_free(w: ti.template(), t, i, q, step_len):
+    """The move hook: 1 unless a car within the step's reach overlaps the robot at q."""
+    free = 1
+    if w.car_gap[t, i] < step_len + 1e-3:
+        free = _func_car_free(w, t, q)
+    return free
+
+
+TRAFFIC = KernelFeature(
+    "traffic",
+    allocate=_allocate,
+    covers=_covers,
+    steps=True,
+    step_begin=_func_cars_step,
+    sense=_func_sense_traffic,
+    line_clear=_func_cars_clear,
+    move_free=_func_move_free,
+)

@@ -27,7 +27,6 @@ from .codes import IP_ROBOT_BINS, N_FP, N_IP
 from .controller import FieldSpec
 from .physics import NO_CLAIM, _func_act, _func_resolve
 from .sensing import _func_sense, _func_sense_cells, _func_sense_trial
-from .traffic import _func_cars_step
 
 (
     PHASE_COUNT,
@@ -40,7 +39,7 @@ from .traffic import _func_cars_step
     PHASE_ACT,
     PHASE_SENSE_ACT,
     PHASE_RESOLVE,
-    PHASE_CARS,
+    PHASE_FEATURES,
 ) = range(11)
 # Filing robots into the cell list: on CPU one serial count per trial (atomics cost
 # over ten times a plain increment there), on GPU an atomic count per robot.
@@ -94,16 +93,6 @@ OBJECT_FIELDS = (
 
 
 @dataclass(frozen=True)
-class TrafficCapacity:
-    """Sizes of a world with cars: cars per trial, lanes per layout, car cells per side
-    (spatial worlds)."""
-
-    cars: int = 1
-    lanes: int = 1
-    bins: int = 1
-
-
-@dataclass(frozen=True)
 class SpatialCapacity:
     """Sizes of a spatial world's indexes (bins per side and entries per bin)."""
 
@@ -127,15 +116,15 @@ class World:
         grid: obstacle-grid cells per side G.
         spatial: None (grid obstacles, all-pairs neighbours) or a SpatialCapacity.
         fields: the controller's own fields (`FieldSpec`s), beside `ROBOT_FIELDS`.
-        nests: nests-per-layout capacity K (above 1: each homing cell names its nest).
-        traffic: None (no cars) or a TrafficCapacity.
+        features: the world's features, ``(KernelFeature, capacity)`` pairs in the order
+            the step calls their hooks (kernels/feature.py).
     """
 
     def __init__(
-        self, trials, robots, objects, layouts, grid, spatial=None, fields=(), nests=1, traffic=None
+        self, trials, robots, objects, layouts, grid, spatial=None, fields=(), features=()
     ):
         self.capacity = (
-            trials, robots, objects, layouts, grid, spatial, tuple(fields), nests, traffic
+            trials, robots, objects, layouts, grid, spatial, tuple(fields), tuple(features)
         )  # fmt: skip
         self.robots_outer = current_arch() == "cpu"
         T, N, L, G = trials, robots, layouts, grid  # noqa: N806
@@ -157,30 +146,13 @@ class World:
         self.nav_code = ti.field(ti.u8, (L, sp.nav, sp.nav) if self.spatial else (1, 1, 1))
         self.home_steps = ti.field(vec2, 8)
         self.has_buildings = ti.field(i32, L)
-        # Several nests: their centres (m), and the nest of each homing cell.
-        self.multi_nest = nests > 1
-        self.nest = ti.field(vec2, (L, nests))
-        self.n_nests = ti.field(i32, L)
-        nav_shape = (L, sp.nav, sp.nav) if self.spatial else (L, G, G)
-        self.nest_of = ti.field(i32, nav_shape if self.multi_nest else (1, 1, 1))
-        # Cars (kernels/traffic.py): lanes per layout, cars per trial.
-        self.has_cars = traffic is not None
-        tc = traffic or TrafficCapacity()
-        C = tc.cars  # noqa: N806
-        self.lane = ti.field(ti.types.vector(4, f32), (L, tc.lanes))  # x0, y0, x1, y1 (m)
-        self.car_lane = ti.field(i32, (T, C))
-        self.car_dir = ti.field(i32, (T, C))  # +1 counter-clockwise, -1 clockwise
-        self.car_ahead = ti.field(i32, (T, C))  # the next car on its lane
-        self.car_s = ti.field(f32, (T, C))  # m of lane from its lower left corner
-        self.car_next = ti.field(f32, (T, C))  # scratch: arc length after this step
-        self.car_pos = ti.field(vec2, (T, C))  # m
-        self.car_stopped = ti.field(i32, (T, C))  # steps the car stood still
-        self.car_near = ti.field(i32, (T, C))  # grid worlds: a robot sensed it last step
-        self.car_snap = ti.field(vec2, (T, C))  # m, in car-cell order
-        self.car_snap_id = ti.field(i32, (T, C))  # the car in each slot of car_snap
-        car_cells = tc.bins**2 if self.has_cars else 0
-        self.car_cell = ti.field(i32, (T, C) if car_cells else (1, 1))
-        self.car_start = ti.field(i32, (T, car_cells + 1))
+        # Features (nests, cars, ...): their own fields, and the per-robot ones they declare.
+        self.n_trial_slots, self.n_layout_slots = T, L
+        self.nav_shape = (L, sp.nav, sp.nav) if self.spatial else (L, G, G)
+        self.features = tuple(feature for feature, _ in features)
+        feature_specs = tuple(
+            spec for feature, cap in features for spec in feature.allocate(self, cap)
+        )
         # Spatial worlds: buildings binned for clearance, objects numbered in bin order
         # (so a robot's scan, its target and the taken flags it reads lie together in
         # memory; the Python side maps them back to layout order), robots sorted into
@@ -212,12 +184,7 @@ class World:
         self.layout_of = ti.field(i32, T)
         self.tseed = ti.field(ti.u32, T)
         self.n_left = ti.field(i32, T)  # objects not yet taken
-        # m from the robot's body to the nearest car it senses (sensing to its move)
-        # and the steps its car test may be skipped (no car within reach)
-        traffic_fields = (
-            (FieldSpec("car_gap", reset=1e9), FieldSpec("car_far", "i32")) if self.has_cars else ()
-        )
-        self.field_specs = ROBOT_FIELDS + OBJECT_FIELDS + traffic_fields + tuple(fields)
+        self.field_specs = ROBOT_FIELDS + OBJECT_FIELDS + feature_specs + tuple(fields)
         dtypes = {"f32": f32, "i32": i32, "vec2": vec2}
         for spec in self.field_specs:
             if hasattr(self, spec.name):
@@ -276,8 +243,8 @@ class World:
         """Steps [s0, s1) of n_trials trials with n robots each, parallel over trials."""
         for t in range(n_trials):
             for step in range(s0, s1):
-                if ti.static(self.has_cars):
-                    _func_cars_step(self, t, n, False)
+                for feature in ti.static(self.features):
+                    feature.step_begin(self, t, n, False)
                 ctrl.trial_step(self, t, step)
                 _func_sense_trial(self, t, step, n, ctrl, ablate)
                 for i in range(n):
@@ -319,9 +286,10 @@ class World:
             elif ti.static(phase == PHASE_COUNT_TRIAL):
                 for t in range(n_trials):
                     _func_count_trial(self, t, n)
-            elif ti.static(phase == PHASE_CARS):
+            elif ti.static(phase == PHASE_FEATURES):
                 for t in range(n_trials):
-                    _func_cars_step(self, t, n, ti.static(self.spatial and not ablate))
+                    for feature in ti.static(self.features):
+                        feature.step_begin(self, t, n, ti.static(self.spatial and not ablate))
             elif ti.static(self.robots_outer):
                 for i in range(n):
                     for t in range(n_trials):
@@ -359,6 +327,10 @@ class World:
         else:
             _func_resolve(self, t, i, step, ctrl)
 
+    def _feature_phase(self) -> tuple:
+        """The features' per-trial phase, if any feature steps."""
+        return (PHASE_FEATURES,) if any(f.steps for f in self.features) else ()
+
     def _file(self):
         return FILE_CPU if self.robots_outer else FILE_GPU
 
@@ -366,8 +338,8 @@ class World:
         """A spatial step's phases. CPU: sense and act in one pass (not for a controller
         whose sensing writes trial fields that others read while acting), the
         resolve folded into the next step's scatter; each task boundary costs a
-        wake-up of the worker threads. Cars move once the robots are filed."""
-        cars = (PHASE_CARS,) if self.has_cars else ()
+        wake-up of the worker threads. Features (cars) step once the robots are filed."""
+        cars = self._feature_phase()
         if not self.robots_outer:
             return FILE_GPU + cars + (PHASE_SENSE_CELLS, PHASE_ACT, PHASE_RESOLVE)
         if ctrl.writes_trial_fields:
@@ -393,7 +365,7 @@ class World:
         the last step in a launch of its own.
         """
         cells = self.spatial and not ablate
-        cars = (PHASE_CARS,) if self.has_cars else ()
+        cars = self._feature_phase()
         phases = self._cell_step(ctrl) if cells else cars + ALL_PAIRS_STEP
         carry = cells and self.robots_outer  # resolve carried into the next launch
         for step in range(s0, s1):

@@ -3,7 +3,8 @@ multi-robot foraging (Sylvester & Gini).
 
 The public API: build a `SimConfig` (`SimConfig.paper(...)` or `in_regime` for the paper
 regime), run it with `simulate`, read the tables of the `SimResult`; add a search
-strategy by subclassing `Controller` and decorating it with `register_controller`. Bad
+strategy by subclassing `Controller` and decorating it with `register_controller`, a
+world feature by subclassing `Feature` and decorating it with `register_feature`. Bad
 input raises `ConfigError`. Whole experiments run through `opiga_ti.sweep.run`.
 
 The names are imported on first use, so that ``import opiga_ti.figures`` (drawing a run
@@ -22,12 +23,15 @@ if TYPE_CHECKING:  # what the lazy names are, for type checkers and the API docs
     from .config.regimes import in_regime
     from .config.sim import SimConfig
     from .controllers import Controller, register_controller
+    from .sim.features import Feature, register_feature
     from .sim.simulator import SimResult, simulate
 
 _LAZY = {
     "SimConfig": "opiga_ti.config.sim",
     "Controller": "opiga_ti.controllers",
     "register_controller": "opiga_ti.controllers",
+    "Feature": "opiga_ti.sim.features",
+    "register_feature": "opiga_ti.sim.features",
     "in_regime": "opiga_ti.config.regimes",
     "SimResult": "opiga_ti.sim.simulator",
     "simulate": "opiga_ti.sim.simulator",
@@ -36,11 +40,13 @@ _LAZY = {
 __all__ = [
     "ConfigError",
     "Controller",
+    "Feature",
     "SimConfig",
     "SimResult",
     "__version__",
     "in_regime",
     "register_controller",
+    "register_feature",
     "simulate",
 ]
 

@@ -180,7 +180,8 @@ def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(
     simulate(config.replace(n_robots=20, duration_s=0.1, regenerate_layout=True, layout=more))
     (world,) = batch._WORLDS.values()
     assert world.capacity[1:3] == (32, 64)  # robots, objects: 16 and 32 in a world of its own
-    assert world.capacity[8] is None or world.capacity[8].cars == 64  # 32 of its own
+    traffic = [cap for feature, cap in world.capacity[7] if feature.name == "traffic"]
+    assert traffic == ([] if not cars else [traffic[0]]) and all(c.cars == 64 for c in traffic)
     borrowed = simulate(config)
     assert list(batch._WORLDS.values()) == [world]
     for name in TABLES:

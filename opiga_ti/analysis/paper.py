@@ -791,7 +791,7 @@ def agreement(tables: dict[str, pd.DataFrame], claims, generations=None) -> pd.D
     Args:
         tables: experiment name -> its trials table (missing experiments may be left out).
         claims: ``(claim, check)`` pairs, as the experiments declare them
-            (`opiga_ti.experiments.spec.all_claims`); ``check(tables, metric)`` returns a
+            (`opiga_ti.analysis.claims.all_claims`); ``check(tables, metric)`` returns a
             `ClaimResult` (or a ``(verdict, evidence)`` pair) or raises `MissingData`.
         generations: experiment name -> its generations table, handed to the checks under
             `generations_key` (the behaviour and encounters claims need them).

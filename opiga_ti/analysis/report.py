@@ -221,7 +221,7 @@ def render_report(
         agree: :func:`agreement` result.
         skipped: experiment or figure -> reason, for what could not be built.
         sensitivity: :func:`sensitivity_effects` of a sensitivity run, or None.
-        sections: markdown sections of other experiments (`ExperimentSpec.report`), last.
+        sections: markdown sections of other experiments (`figures.registry.report_section`), last.
     """
     out = [f"# OPI-GA reproduction report\n\nRun directory: `{run_dir}`\n"]
     if manifests:

@@ -24,6 +24,9 @@ from .regimes import in_regime
 __all__ = ["SimConfig", "merge", "steps", "to_dict", "validate"]
 
 BUILT_IN_SECTIONS = ("crw", "levy", "opiga", "las", "scaam")
+# Settings of world features registered from outside the package, by section name
+# (`register_section`, called by opiga_ti.sim.features.register_feature).
+FEATURE_SECTIONS: dict[str, type] = {}
 SCHEDULES = ("auto", "fused", "per_step")
 HEADINGS = ("continuous", "compass4")
 COLLISION_SENSING = ("body", "sensors")  # kernels.codes COLLIDE_*, in order
@@ -183,18 +186,34 @@ class SimConfig(Strict):
             return getattr(self, name)
         if name in self.plugins:
             return self.plugins[name]
+        if name in FEATURE_SECTIONS:
+            return FEATURE_SECTIONS[name]()
         settings = controllers.get(name).settings
         return settings() if settings is not None else None
 
     @staticmethod
     def extra_section(name: str):
-        """The settings class of a plugin controller's section `name`, or None."""
+        """The settings class of a plugin controller's or a registered feature's section
+        `name`, or None."""
+        if name in FEATURE_SECTIONS:
+            return FEATURE_SECTIONS[name]
         cls = controllers.REGISTRY.get(name)
         return cls.settings if cls is not None and name not in BUILT_IN_SECTIONS else None
 
     def replace(self, **changes) -> SimConfig:
         """A copy with `changes` (field name -> value), checked like a new config."""
         return dataclasses.replace(self, **changes)
+
+
+def register_section(name: str, settings: type) -> None:
+    """Make `settings` (a frozen `Strict` dataclass) the config section `[name]` (kept in
+    `SimConfig.plugins`); ConfigError if a built-in section or another class has it."""
+    if name in BUILT_IN_SECTIONS or name in {f.name for f in dataclasses.fields(SimConfig)}:
+        raise ConfigError(f"config section {name!r} is the package's own")
+    known = FEATURE_SECTIONS.get(name, settings)
+    if (known.__module__, known.__qualname__) != (settings.__module__, settings.__qualname__):
+        raise ConfigError(f"config section {name!r} is already registered")
+    FEATURE_SECTIONS[name] = settings
 
 
 def _positive(name, value):

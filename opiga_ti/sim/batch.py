@@ -30,8 +30,9 @@ def get_world(capacity: tuple, need: tuple | None = None) -> kernels.World:
         capacity: the World's arguments for a world of the run's own.
         need: (trials, robots, objects, layouts, grid cells per side) the run uses. With
             it, a world already made that holds them serves instead (the smallest such):
-            one with the same field and nest capacities, as many or more building,
-            object, robot and homing bins (spatial worlds), cars and lanes, and at most
+            one with the same fields and features, as many or more building, object,
+            robot and homing bins (spatial worlds), feature capacities that cover the
+            run's (cars and lanes), and at most
             `COVER_SLACK` times the cells a world of the run's own would hold. Kernels
             take the sizes in use as arguments, so the results are the same in either.
     """
@@ -61,9 +62,9 @@ def _cells(capacity: tuple) -> int:
 
 
 def _covers(have: tuple, want: tuple, need: tuple) -> bool:
-    if have[6:8] != want[6:8]:  # the controller's fields and the nest capacity
+    if have[6] != want[6]:  # the controller's fields
         return False
-    if not (_covers_spatial(have[5], want[5]) and _covers_traffic(have[8], want[8])):
+    if not (_covers_spatial(have[5], want[5]) and _covers_features(have[7], want[7])):
         return False
     if any(h < n for h, n in zip(have[:5], need, strict=True)):
         return False
@@ -79,12 +80,12 @@ def _covers_spatial(have, want) -> bool:
     return all(h >= w for h, w in sizes)
 
 
-def _covers_traffic(have, want) -> bool:
-    """Both without cars, or `have` holds at least as many cars and lanes in as many car
-    cells (a TrafficCapacity each)."""
-    if have is None or want is None:
-        return have is want
-    return have.cars >= want.cars and have.lanes >= want.lanes and have.bins == want.bins
+def _covers_features(have, want) -> bool:
+    """The same features in the same order, each of `have`'s capacities covering
+    `want`'s (`KernelFeature.covers`)."""
+    if [k for k, _ in have] != [k for k, _ in want]:
+        return False
+    return all(k.covers(h, w) for (k, h), (_, w) in zip(have, want, strict=True))
 
 
 class Batch:
@@ -107,16 +108,18 @@ class Batch:
         rid: (T, N) robot id in each memory slot; None: slot k holds robot k.
         object_order: (T, O) layout index of each kernel object (spatial worlds number
             objects in bin order); None: kernel object k is the layout's object k.
-        cars: with cars, their step-0 state (`opiga_ti.world.lanes.start_cars`); else None.
+        features: the run's world features (`opiga_ti.sim.features.Feature`s), in the
+            order the step calls their hooks.
     """
 
     __slots__ = (
         "world", "config", "seeds", "n_trials", "n_robots", "shape", "_t", "layouts",
-        "layout_index", "learning_time_s", "robot_cell_m", "rid", "object_order", "cars",
+        "layout_index", "learning_time_s", "robot_cell_m", "rid", "object_order", "features",
     )  # fmt: skip
 
     def __init__(self, world, config: SimConfig, seeds: np.ndarray, layouts=(),
-                 layout_index=None, learning_time_s=None, robot_cell_m: float = 0.0):  # fmt: skip
+                 layout_index=None, learning_time_s=None, robot_cell_m: float = 0.0,
+                 features=()):  # fmt: skip
         self.world = world
         self.config = config
         self.seeds = seeds.astype(np.uint32)
@@ -132,7 +135,7 @@ class Batch:
         self.robot_cell_m = robot_cell_m
         self.rid = None
         self.object_order = None
-        self.cars = None
+        self.features = list(features)
 
     def get(self, name: str) -> np.ndarray:
         block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]

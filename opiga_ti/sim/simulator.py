@@ -20,13 +20,11 @@ from ..core.rng import S_START_HEADING, trial_seeds, uniform
 from ..core.values import convert, seed_array, steps
 from ..world.environments import generate_layout
 from ..world.grids import HOME_DIRECT, HOME_STEPS
-from ..world.lanes import car_spacing
 from ..world.layouts import Layout
-from ..world.spatial import robot_cells
 from .batch import Batch, get_world, pow2
-from .features import car_cell_reach_m, reset_cars, reset_nests, traffic_capacity
+from .features import active_features
 from .scene import CLEAR_CAP_M, Scene, build_scene
-from .tables import car_table, object_table, robot_table, trace_table, trial_table
+from .tables import object_table, robot_table, trace_table, trial_table
 
 codes = kernels.codes
 _COMPASS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # headings 0..270 deg
@@ -98,9 +96,11 @@ class SimResult:
         return f"SimResult({head}rows: {rows})"
 
 
-def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, controller) -> None:
+def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, controller,
+                 features) -> None:  # fmt: skip
     """The world's parameter tables (kernels.codes FP_*, IP_*): the robot's, the arena's,
-    the CRW's (shared by the controllers that walk), then the controller's own."""
+    the CRW's (shared by the controllers that walk), the features', then the
+    controller's own."""
     r = config.robot
     dt = config.dt_s
     fp = np.zeros(codes.N_FP, dtype=np.float32)
@@ -120,8 +120,6 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
     fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
     fp[codes.FP_PAIR_REACH] = r.interaction_reach_m
-    fp[codes.FP_NEST_X], fp[codes.FP_NEST_Y] = layout.nest_xy
-    fp[codes.FP_NEST_R] = layout.nest_radius_m
     fp[codes.FP_CELL] = config.grid_cell_m
     fp[codes.FP_INV_CELL] = 1.0 / config.grid_cell_m
     fp[codes.FP_CRW_AHEAD] = config.crw.p_ahead
@@ -144,16 +142,6 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
     fp[codes.FP_NAV_CELL] = scene.nav_cell_m
     fp[codes.FP_CLEAR_CAP] = CLEAR_CAP_M
-    spec = config.layout
-    ip[codes.IP_CARS] = spec.cars
-    fp[codes.FP_CAR_RADIUS] = spec.car_radius_m
-    fp[codes.FP_CAR_STEP] = spec.car_speed_mps * dt
-    fp[codes.FP_CAR_SPACING] = car_spacing(spec.car_radius_m)
-    fp[codes.FP_CAR_REACH] = car_cell_reach_m(config, False)
-    if spec.cars:
-        bins, cell = robot_cells(layout.side_m, car_cell_reach_m(config, scene.spatial))
-        ip[codes.IP_CAR_BINS] = bins
-        fp[codes.FP_CAR_BIN_INV] = 1.0 / cell
     if scene.spatial:
         ip[codes.IP_RECT_BINS] = scene.rects.bins
         fp[codes.FP_RECT_BIN_INV] = 1.0 / scene.rects.bin_m
@@ -161,6 +149,8 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
         fp[codes.FP_OBJ_BIN_INV] = 1.0 / scene.objects.bin_m
         ip[codes.IP_ROBOT_BINS] = scene.robot_bins
         fp[codes.FP_ROBOT_BIN_INV] = 1.0 / scene.robot_cell_m
+    for feature in features:
+        feature.write_params(fp, ip)
     controller.write_params(fp, ip, layout)
     world.fp.from_numpy(fp)
     world.ip.from_numpy(ip)
@@ -200,9 +190,8 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         nav[k, :g, :g] = scene.nav[k]
     world.n_obj.from_numpy(n_obj)
     world.has_buildings.from_numpy(has_buildings)
-    reset_nests(world, layouts, scene)
-    if world.has_cars:
-        reset_cars(world, batch, layouts, scene, config)
+    for feature in batch.features:
+        feature.reset(world, batch)
     (world.nav_code if scene.spatial else world.nav).from_numpy(nav)
     world.home_steps.from_numpy(HOME_STEPS)
     if not scene.spatial:
@@ -274,13 +263,8 @@ def _checked_layouts(config: SimConfig, layouts, layout_index) -> np.ndarray:
         raise ConfigError("layout_index must give one layout per trial")
     if layout_index.max() >= len(layouts):
         raise ConfigError("layout_index refers to a layout that was not given")
-    # One nest each: the kernels read it from the parameters, so it must be shared.
-    shared = (lambda lay: lay.nest_xy) if max(len(lay.nests) for lay in layouts) == 1 else None
-    keys = {(lay.side_m, lay.nest_radius_m, shared and shared(lay)) for lay in layouts}
-    if len(keys) > 1:
-        raise ConfigError("layouts batched together must share arena side and nest")
-    if config.layout.cars and any(len(lay.lanes) == 0 for lay in layouts):
-        raise ConfigError("layout.cars needs a city: only the urban environment has streets")
+    if len({(lay.side_m, lay.nest_radius_m) for lay in layouts}) > 1:
+        raise ConfigError("layouts batched together must share arena side and nest radius")
     return layout_index
 
 
@@ -320,18 +304,16 @@ def prepare(
     if layouts is None:
         layouts = make_layouts(config, seeds)
     layout_index = _checked_layouts(config, layouts, layout_index)
-    closing = (config.robot.top_speed_mps + config.layout.car_speed_mps) * config.dt_s
-    if config.layout.cars and config.robot.sensor_range_m <= closing:
-        raise ConfigError(
-            f"cars need robot.sensor_range_m over {closing:g} m, the most a robot and a car"
-            " close in per step (kernels/traffic.py)"
-        )
+    feature_classes = active_features(config)
+    for cls in feature_classes:
+        cls.check(config, layouts)
     if learning_time_s is None:
         learning_time_s = np.full(config.n_trials, config.learning_time)
     learning_time_s = np.asarray(learning_time_s, dtype=np.float64)
     if learning_time_s.shape != (config.n_trials,) or not (learning_time_s > 0).all():
         raise ConfigError("learning_time_s must give one positive value per trial")
     scene = build_scene(config, layouts)
+    features = [cls(config, layouts, scene) for cls in feature_classes]
     cap_n = pow2(config.n_robots, 16)
     n_objects = max(len(lay.objects) for lay in layouts)
     capacity = (
@@ -344,15 +326,14 @@ def prepare(
         scene.grid_capacity,
         scene.spatial_capacity(),
         controller.fields(),
-        pow2(scene.nests),
-        traffic_capacity(config, layouts, scene),
+        tuple((feature.kernel, feature.capacity()) for feature in features),
     )
     need = (config.n_trials, config.n_robots, n_objects, len(layouts), scene.grid_n)
     world = get_world(capacity, need)
     batch = Batch(world, config, seeds, layouts, layout_index, learning_time_s,
-                  scene.robot_cell_m)  # fmt: skip
+                  scene.robot_cell_m, features)  # fmt: skip
     _reset_world(world, batch, layouts, scene, config)
-    _fill_params(world, config, layouts[0], scene, controller)
+    _fill_params(world, config, layouts[0], scene, controller, features)
     controller.start(batch, initial_state)
     return batch, controller
 
@@ -373,8 +354,8 @@ def _sync_steps(config: SimConfig, controller_sync: set, reorder: bool, progress
 
 def _run_loop(batch: Batch, controller, schedule: str, progress, ablate: int):
     """Step `batch` to its end, stopping at `_sync_steps` for the controller, trace
-    frames, progress and reorders. Returns (robot frames, car frames, timing: kernel_s,
-    total_s, cpu_s in seconds)."""
+    frames, progress and reorders (features capture their own frames). Returns (robot
+    frames, timing: kernel_s, total_s, cpu_s in seconds)."""
     world, config = batch.world, batch.config
     n_steps = config.n_steps
     ctrl = controller.kernel
@@ -383,16 +364,15 @@ def _run_loop(batch: Batch, controller, schedule: str, progress, ablate: int):
     k = config.trace_every
     reorder = world.spatial and schedule == "per_step" and config.reorder_every > 0
     sync = _sync_steps(config, controller_sync, reorder, progress is not None)
-    frames, car_frames = [], []
+    frames = []
 
     def capture(step):
         dirv = batch.get("dirv")
         frames.append(
             (step, batch.get("pos"), np.arctan2(dirv[..., 1], dirv[..., 0]), batch.get("state"))
         )
-        if world.has_cars:
-            pos = world.car_pos.to_numpy()[: batch.n_trials, : config.layout.cars]
-            car_frames.append((step, pos))
+        for feature in batch.features:
+            feature.capture(world, batch, step)
 
     kernel_s = 0.0
     t_start = time.perf_counter()
@@ -417,22 +397,26 @@ def _run_loop(batch: Batch, controller, schedule: str, progress, ablate: int):
                 capture(s1)
             if s1 in controller_sync:
                 controller.on_sync(batch, s1)
-                if world.has_cars:  # speeds may have changed: robots recount (traffic.py)
-                    world.car_far.fill(0)
+                for feature in batch.features:
+                    feature.after_sync(world)
         s0 = s1
     if k:
         capture(n_steps)
     controller.finish(batch, n_steps)
     total_s = time.perf_counter() - t_start
     cpu_s = time.process_time() - cpu_start
-    return frames, car_frames, {"kernel_s": kernel_s, "total_s": total_s, "cpu_s": cpu_s}
+    return frames, {"kernel_s": kernel_s, "total_s": total_s, "cpu_s": cpu_s}
 
 
-def _result(batch: Batch, controller, schedule: str, frames, car_frames, timing) -> SimResult:
+def _result(batch: Batch, controller, schedule: str, frames, timing) -> SimResult:
     """The finished run's `SimResult`."""
     config, layouts = batch.config, batch.layouts
     robots = robot_table(batch, config)
     trials = trial_table(robots, batch, config, layouts)
+    extra = {}
+    for feature in batch.features:
+        trials = trials.assign(**feature.trial_columns(batch))
+        extra.update(feature.tables(batch))
     return SimResult(
         trials=trials,
         robots=robots,
@@ -441,7 +425,7 @@ def _result(batch: Batch, controller, schedule: str, frames, car_frames, timing)
         objects=object_table(batch, layouts),
         end_state=controller.export_state(batch),
         layouts=layouts,
-        cars=car_table(car_frames, batch) if car_frames else None,
+        cars=extra.get("cars"),
         config=config,
         timing={
             "kernel_s": timing["kernel_s"],
@@ -510,5 +494,5 @@ def simulate(
         learning_time_s=learning_time_s,
     )
     schedule = resolve_schedule(config, arch)
-    frames, car_frames, timing = _run_loop(batch, controller, schedule, progress, ablate)
-    return _result(batch, controller, schedule, frames, car_frames, timing)
+    frames, timing = _run_loop(batch, controller, schedule, progress, ablate)
+    return _result(batch, controller, schedule, frames, timing)

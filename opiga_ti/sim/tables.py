@@ -31,8 +31,8 @@ def robot_table(batch: Batch, config: SimConfig) -> pd.DataFrame:
 
 def trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) -> pd.DataFrame:
     """One row per trial: its seed and labels, totals of `robots`, the objects taken and
-    delivered over time, the time to half the objects (s) and, with cars, the seconds
-    cars stood still (`car_stop_s`)."""
+    delivered over time and the time to half the objects (s). World features add their
+    columns after these (`Feature.trial_columns`: with cars, `car_stop_s`)."""
     per = robots.groupby("trial")[
         ["collected", "pickups", "collisions", "encounters", "carrying"]
     ].sum()
@@ -71,9 +71,6 @@ def trial_table(robots: pd.DataFrame, batch: Batch, config: SimConfig, layouts) 
             "time_to_half_s": np.where(np.isfinite(half), half, np.nan),
         }
     )
-    if batch.world.has_cars:
-        stopped = batch.world.car_stopped.to_numpy()[: batch.n_trials, : config.layout.cars]
-        table["car_stop_s"] = stopped.sum(axis=1) * config.dt_s
     return table
 
 
@@ -110,21 +107,5 @@ def object_table(batch: Batch, layouts) -> pd.DataFrame:
             "dropped_step": batch.get_objects("drop_step")[trial, obj],
             "picked_by": batch.get_objects("taken_by")[trial, obj],
             "dropped_nest": batch.get_objects("drop_nest")[trial, obj],
-        }
-    )
-
-
-def car_table(frames, batch: Batch) -> pd.DataFrame:
-    """Long table of the cars at the trace frames: trial, car, step, x, y (m), lane."""
-    T, C = batch.cars["lane"].shape  # noqa: N806
-    t_idx, c_idx = np.meshgrid(np.arange(T), np.arange(C), indexing="ij")
-    return pd.DataFrame(
-        {
-            "trial": np.tile(t_idx.ravel(), len(frames)).astype(np.int32),
-            "car": np.tile(c_idx.ravel(), len(frames)).astype(np.int32),
-            "step": np.repeat([f[0] for f in frames], T * C).astype(np.int32),
-            "x": np.concatenate([f[1][..., 0].ravel() for f in frames]),
-            "y": np.concatenate([f[1][..., 1].ravel() for f in frames]),
-            "lane": np.tile(batch.cars["lane"].ravel(), len(frames)).astype(np.int32),
         }
     )
