@@ -10,12 +10,15 @@ from opiga_ti.figures import arena
 from opiga_ti.world import layouts
 
 codes.COLLIDE_BODY  # 0 in the collision-sensing code; kernels test "!= COLLIDE_SENSORS"
-world.World.sense  # phase 1 alone, for the sensing tests (tests/test_world.py, test_scale.py)
+world.World.sense  # phase 1 alone, for the sensing tests (tests/sim/test_world.py, test_scale.py)
 __getattr__, __dir__  # the package's lazy names (PEP 562)
 base.Controller.options  # a plugin's settings (examples/spiral_search.py)
-cells.las_reward, cells.las_penalty  # the numpy twins of the LAS update (tests/test_baselines.py)
+(
+    cells.las_reward,
+    cells.las_penalty,
+)  # the numpy twins of the LAS update (tests/controllers/test_baselines.py)
 cli.Parser._check_value  # argparse's hook for values outside choices=
 cli.Parser.error  # make_parser sets parser.error = fail; argparse calls it
 values.Sections.__deepcopy__  # copy.deepcopy's protocol
-arena.save_layout_png  # one layout's PNG, for users and tests/test_layouts.py
+arena.save_layout_png  # one layout's PNG, for users and tests/world/test_layouts.py
 layouts.Layout.same_as  # layout equality (== is identity), used by users and the tests

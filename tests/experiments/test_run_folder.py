@@ -21,7 +21,7 @@ from opiga_ti.results import folder as runs
 from opiga_ti.tools import sweep
 
 # Every experiment but the model-family study, whose run folder (fitted profiles beside
-# the chunks) has its own kill-and-resume test in tests/test_model_family.py.
+# the chunks) has its own kill-and-resume test in tests/experiments/test_model_family.py.
 EXPERIMENTS = tuple(n for n in experiment_names() if n != "model-family")
 # Every experiment, small, with a memory budget so tiny that every trial is a chunk of its own.
 SPLIT = """

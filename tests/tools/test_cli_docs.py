@@ -10,7 +10,7 @@ import pytest
 
 from opiga_ti.__main__ import MODULES
 
-DOC = Path(__file__).resolve().parents[1] / "docs" / "cli.md"
+DOC = Path(__file__).resolve().parents[2] / "docs" / "cli.md"
 COMMANDS = ("sweep", "figures", "render", "bench", "calibrate")
 HEADING = re.compile(r"^## `python -m opiga_ti\.(\w+)`$")
 CODE = re.compile(r"`([^`]*)`")

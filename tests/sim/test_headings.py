@@ -7,8 +7,8 @@ import pytest
 
 from opiga_ti import SimConfig, simulate
 
-from .conftest import CONTROLLERS
-from .helpers import small
+from ..conftest import CONTROLLERS
+from ..helpers import small
 
 COMPASS = {"headings": "compass4"}
 

@@ -18,8 +18,8 @@ from opiga_ti.world.arenas import generate
 from opiga_ti.world.lanes import boundary_distance, car_spacing, lane_point, urban_lanes
 from opiga_ti.world.layouts import Layout, LayoutSpec, nearest_nest, rect_distance
 
-from . import kernel_harness
-from .helpers import assert_objects_conserved
+from .. import kernel_harness
+from ..helpers import assert_objects_conserved
 
 FOUR_NESTS = LayoutSpec(side_m=4.0, n_objects=60, nests_per_side=2)
 WIDE_CITY = dataclasses.replace(FOUR_NESTS, blocks_per_side=4, street_width_m=0.6)

@@ -482,7 +482,7 @@ def test_every_paper_experiment_registers_its_claims():
 
 def test_agreement_rows_carry_effects_on_a_full_synthetic_run(tmp_path):
     from opiga_ti.results.folder import load_run
-    from tests.test_figures import make_run
+    from tests.figures.test_figures import make_run
 
     data = load_run(make_run(tmp_path / "run", n_trials=4))
     a = agreement(data.trials, all_claims(), data.generations)

@@ -17,9 +17,9 @@ from opiga_ti.tools import sweep
 
 distributed = pytest.importorskip("distributed")
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 # sensitivity: paper regime only; model-family: its own resume and two-worker tests
-# (tests/test_model_family.py), its calibrations run in the sweep's process.
+# (tests/experiments/test_model_family.py), its calibrations run in the sweep's process.
 EVERY = [n for n in experiment_names() if n not in ("sensitivity", "model-family")]
 # What crosses the process boundary on a cluster: chunks that depend on other chunks'
 # end states (generalization: two controllers, two phases) and a lone chunk (encounters).

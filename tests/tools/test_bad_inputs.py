@@ -14,7 +14,7 @@ from opiga_ti.core.cli import run_cli
 from opiga_ti.world import environments
 from opiga_ti.world.layouts import Layout
 
-TABLE = Path(__file__).resolve().parents[1] / "docs" / "bad-inputs.md"
+TABLE = Path(__file__).resolve().parents[2] / "docs" / "bad-inputs.md"
 
 
 @pytest.fixture(autouse=True)

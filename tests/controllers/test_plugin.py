@@ -18,10 +18,10 @@ from opiga_ti.figures.paper import fig_comparison
 from opiga_ti.results.folder import load_run
 from opiga_ti.tools import sweep
 
-from .conftest import EXAMPLES, SPIRAL
-from .helpers import small_comparison
+from ..conftest import EXAMPLES, SPIRAL
+from ..helpers import small_comparison
 
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def test_the_package_does_not_know_the_spiral():

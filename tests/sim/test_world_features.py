@@ -1,5 +1,5 @@
 """World features as a layer: the nests and the cars are features like any other, and a
-feature from outside the package (tests/wind_feature.py, one file) plugs in without
+feature from outside the package (tests/sim/wind_feature.py, one file) plugs in without
 touching the package: its section is a config section, its hook runs in both schedules,
 its column joins the trials table, and a run without it is the run it always was."""
 

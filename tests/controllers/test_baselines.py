@@ -10,9 +10,9 @@ from opiga_ti.controllers.cells import las_penalty, las_reward
 from opiga_ti.sim.simulator import prepare
 from opiga_ti.world.layouts import LayoutSpec
 
-from . import kernel_harness as kh
-from .conftest import CONTROLLERS
-from .helpers import assert_inside_and_out_of_buildings, assert_objects_conserved
+from .. import kernel_harness as kh
+from ..conftest import CONTROLLERS
+from ..helpers import assert_inside_and_out_of_buildings, assert_objects_conserved
 
 
 def test_the_registry_holds_the_papers_five_with_their_own_kernels():

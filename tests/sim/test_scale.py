@@ -19,7 +19,7 @@ from opiga_ti.world.environments import generate_layout
 from opiga_ti.world.grids import HOME_DIRECT, HOME_STEPS, cell_centres, home_direction_codes
 from opiga_ti.world.layouts import LayoutSpec
 
-from .helpers import (
+from ..helpers import (
     assert_inside_and_out_of_buildings,
     assert_objects_conserved,
     body_clearance,

@@ -15,8 +15,8 @@ from opiga_ti.sim.simulator import prepare
 from opiga_ti.world.environments import generate_layout
 from opiga_ti.world.layouts import Layout
 
-from .conftest import CONTROLLERS
-from .helpers import body_clearance, ray_to_disc, ray_to_rectangles, small
+from ..conftest import CONTROLLERS
+from ..helpers import body_clearance, ray_to_disc, ray_to_rectangles, small
 
 RADIUS = 0.0704
 
@@ -170,7 +170,7 @@ def test_a_run_in_a_borrowed_larger_world_equals_one_in_its_own(
 ):
     from opiga_ti.sim import batch
 
-    from .result_hashes import TABLES, table_hash
+    from ..result_hashes import TABLES, table_hash
 
     config = small(algorithm=algorithm, n_robots=5, n_trials=3, duration_s=30.0, spatial=spatial)
     config = config.replace(layout=dataclasses.replace(config.layout, cars=cars))

@@ -124,7 +124,7 @@ def test_a_knob_out_of_range_is_refused_from_python():
 def test_the_first_versions_profile_gives_the_first_versions_tables():
     """Every new reading left at its first value gives the first version's tables (20
     check configs, both regimes, every built-in algorithm; tests/result_hashes.py)."""
-    from . import result_hashes
+    from .. import result_hashes
 
     saved = json.loads(result_hashes.FIRST_VERSION.read_text())
     assert result_hashes.differences(result_hashes.hashes(), saved) == []

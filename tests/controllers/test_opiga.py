@@ -16,7 +16,7 @@ from opiga_ti.controllers.opiga import (
 from opiga_ti.core.rng import uniform
 from opiga_ti.sim.simulator import prepare
 
-from . import kernel_harness as kh
+from .. import kernel_harness as kh
 
 
 # ---------------------------------------------------------------- GA operators
@@ -119,7 +119,7 @@ def test_find_at_the_threshold_switches_to_naive_bayes(world):
 
 
 def test_energy_exhaustion_boosts_forward_and_restores_energy():
-    """The reset_resample reading (tests/test_opiga_readings.py has the others)."""
+    """The reset_resample reading (tests/controllers/test_opiga_readings.py has the others)."""
     config = SimConfig(
         env="rn",
         algorithm="opiga",

@@ -24,7 +24,7 @@ from opiga_ti.controllers.opiga import (
 from opiga_ti.core.rng import uniform
 from opiga_ti.sim.simulator import prepare
 
-from . import kernel_harness as kh
+from .. import kernel_harness as kh
 
 N = 4
 DT = 0.032
