@@ -31,7 +31,7 @@ def _no_fields(world, capacity) -> tuple:
 
 
 @ti.func
-def _func_nothing_per_trial(w: ti.template(), t, n, binned: ti.template()):
+def _func_nothing_per_trial(w: ti.template(), t, n, _binned: ti.template()):
     pass
 
 

@@ -1,7 +1,8 @@
 """Which of the paper's claims each experiment tests, by experiment name.
 
-A claim is ``(claim, check)``: ``check(tables, metric)`` returns (verdict, evidence) or
-raises `opiga_ti.analysis.paper.MissingData`. The built-in experiments' claims are
+A claim is ``(claim, check)``: ``check(tables, metric)`` returns a
+`opiga_ti.analysis.paper.ClaimResult` (or a (verdict, evidence) pair) or raises
+`opiga_ti.analysis.paper.MissingData`. The built-in experiments' claims are
 registered here; an experiment from outside the package registers its own with
 `register_claims`. The agreement table of a run (`paper.agreement`) takes `all_claims()`.
 """

@@ -10,12 +10,11 @@ from __future__ import annotations
 
 import importlib
 import importlib.metadata
-import importlib.util
-import sys
 from pathlib import Path
 
 from ..core import labels
 from ..core.errors import ConfigError
+from ..core.plugins import load_plugin
 from ..kernels.controller import KernelController
 from .base import Controller
 from .cells import LearningAutomataSearch, Scaam
@@ -94,34 +93,6 @@ def get(name: str) -> type[Controller]:
 
 title = labels.title  # the algorithm's name in figures and the report
 colour = labels.colour  # its colour in figures
-
-
-def load_plugin(spec: str) -> None:
-    """Import a plugin: a path to a .py file or an importable module name. Importing it
-    registers its controllers (it calls `register_controller`)."""
-    path = Path(spec)
-    if spec.endswith(".py"):
-        if not path.is_file():
-            raise ConfigError(f"plugin {spec} not found")
-        name = f"opiga_plugin_{path.stem}"
-        if name in sys.modules:
-            return
-        module_spec = importlib.util.spec_from_file_location(name, path)
-        module = importlib.util.module_from_spec(module_spec)
-        sys.modules[name] = module
-        try:
-            module_spec.loader.exec_module(module)
-        except ConfigError:
-            del sys.modules[name]
-            raise
-        except Exception as exc:
-            del sys.modules[name]
-            raise ConfigError(f"plugin {spec} failed to load: {exc}") from None
-        return
-    try:
-        importlib.import_module(spec)
-    except ImportError as exc:
-        raise ConfigError(f"plugin {spec!r} cannot be imported: {exc}") from None
 
 
 def load_plugins(specs) -> list[str]:

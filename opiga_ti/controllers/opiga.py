@@ -2,7 +2,7 @@
 
 The behaviour component (Algorithm 2: energy, the strategy PMF, the 1.2
 boosts, the naive-Bayes switch, the +-0.02 end-of-strategy update) reacts to
-per-step events, so it runs in the kernels (kernels/steering.py,
+per-step events, so it runs in the kernels (kernels/ctrl_opiga.py,
 `_func_opiga_*`). The GA component (Algorithm 1) runs here, in numpy, across
 every robot of every trial at once, at each learning-time boundary:
 

@@ -18,6 +18,7 @@ from ..analysis.paper import MissingData, agreement, sensitivity_effects
 from ..analysis.report import learning_markdown, render_report
 from ..analysis.stats import learning_time_table
 from ..core.cli import add_progress_option, make_parser, run_cli
+from ..core.plugins import load_plugin
 from ..results.folder import PAPER_EXPERIMENTS, load_run
 from ..world import environments
 from . import beyond, future_work, model_family, paper  # noqa: F401  (they register figures)
@@ -111,6 +112,14 @@ def build_parser():
     p.add_argument(
         "run_dir", metavar="RUN_DIR", help="a folder written by python -m opiga_ti.sweep"
     )
+    p.add_argument(
+        "--plugin",
+        action="append",
+        default=[],
+        metavar="FILE.py|MODULE",
+        help="import a plugin that registers an experiment's figures, claims or report "
+        "section (repeatable)",
+    )
     add_progress_option(p)
     return p
 
@@ -118,6 +127,8 @@ def build_parser():
 def main(argv=None) -> int:
     """``python -m opiga_ti.figures RUN_DIR``: build figures and report, print a summary."""
     args = build_parser().parse_args(argv)
+    for spec in args.plugin:
+        load_plugin(spec)
     result = build_all(args.run_dir, progress=not args.no_progress)
     n_png = sum(w.endswith(".png") for w in result["written"])
     print(f"wrote {n_png} figures and {result['report']} ({len(result['skipped'])} skipped)")

@@ -3,8 +3,8 @@
 Draws the walled arena, buildings, nest discs, car lanes (with cars), objects still
 present, the cars (`SimResult.cars`) and the robots (true radius, coloured by state,
 heading tick, fading trail) from `SimResult.trace`, with matplotlib's Agg canvas and
-Pillow. Pickup times are not in the trace, so they are inferred; see
-`object_gone_frames`.
+Pillow. Objects vanish at the first frame after their pickup step
+(`SimResult.objects.picked_step`; `object_gone_frames`).
 """
 
 from __future__ import annotations

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
-from opiga_ti.core.errors import ConfigError
-from opiga_ti.core.values import Strict, seed_value
+from ..core.errors import ConfigError
+from ..core.values import Strict, seed_value
 
 
 @dataclass(frozen=True)
