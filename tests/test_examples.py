@@ -61,7 +61,7 @@ def test_a_bad_layout_file_is_one_error_line(tmp_path):
     path = tmp_path / "inside.json"
     path.write_text(json.dumps(bad))
     out = subprocess.run(
-        [sys.executable, "-m", "opiga_ti.tools.sweep", "--layout", str(path), "--list"],
+        [sys.executable, "-m", "opiga_ti.sweep", "--layout", str(path), "--list"],
         capture_output=True, text=True, cwd=ROOT,
     )  # fmt: skip
     assert out.returncode == 2

@@ -14,18 +14,31 @@ mid-run resumes from the chunks it wrote, as without Dask.
 from __future__ import annotations
 
 import logging
+import math
 import os
 import warnings
 
 from ..core.errors import ConfigError
 
-CONNECT_TIMEOUT_S = 10
+CONNECT_TIMEOUT_ENV = "OPIGA_DASK_TIMEOUT_S"  # seconds to reach a scheduler (default 10)
+
+
+def _connect_timeout_s() -> float:
+    """$OPIGA_DASK_TIMEOUT_S as seconds > 0 (default 10); ConfigError if it is not."""
+    text = os.environ.get(CONNECT_TIMEOUT_ENV, "10")
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (math.isfinite(value) and value > 0):
+        raise ConfigError(f"${CONNECT_TIMEOUT_ENV} must be seconds > 0, got {text!r}")
+    return value
 
 
 def open_client(workers: int | None = None, scheduler: str | None = None):
     """A `distributed.Client` on a new LocalCluster of `workers` processes, or on the
     scheduler at `scheduler`; ConfigError (one line) if Dask is missing or the
-    scheduler cannot be reached within CONNECT_TIMEOUT_S."""
+    scheduler cannot be reached within $OPIGA_DASK_TIMEOUT_S seconds (default 10)."""
     try:
         from distributed import Client, LocalCluster
     except ImportError:
@@ -33,10 +46,11 @@ def open_client(workers: int | None = None, scheduler: str | None = None):
             "Dask is not installed: pip install -e '.[dask]' (or '.[test]')"
         ) from None
     if scheduler is not None:
+        timeout = _connect_timeout_s()
         quiet = logging.getLogger("distributed")
         level, quiet.level = quiet.level, logging.CRITICAL  # the one error line is ours
         try:
-            return Client(scheduler, timeout=f"{CONNECT_TIMEOUT_S}s")
+            return Client(scheduler, timeout=f"{timeout}s")
         except (OSError, TimeoutError, ValueError) as exc:
             why = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
             raise ConfigError(f"cannot reach the Dask scheduler at {scheduler}: {why}") from None

@@ -114,7 +114,7 @@ def test_a_bad_plugin_is_one_error_line(tmp_path):
         ("no_such_module_xyz", "cannot be imported"),
     ):
         out = subprocess.run(
-            [sys.executable, "-m", "opiga_ti.tools.sweep", "--plugin", spec, "--list"],
+            [sys.executable, "-m", "opiga_ti.sweep", "--plugin", spec, "--list"],
             capture_output=True, text=True, cwd=EXAMPLES.parent,
         )  # fmt: skip
         assert out.returncode == 2

@@ -114,7 +114,7 @@ def test_a_client_killed_mid_run_resumes_to_the_same_tables(in_process, tmp_path
     out = tmp_path / "resumed"
     config = tmp_path / "small.toml"
     config.write_text("duration_s = 8.0\n[layout]\nn_objects = 8\n")
-    args = [sys.executable, "-m", "opiga_ti.tools.sweep", "--preset", "quick", "--trials", "1",
+    args = [sys.executable, "-m", "opiga_ti.sweep", "--preset", "quick", "--trials", "1",
             "--trace-every", "50", "--config", str(config), "--out", str(out), "--no-progress",
             "--no-figures", *[a for n in RESUMED for a in ("--experiment", n)]]  # fmt: skip
     proc = subprocess.Popen([*args, "--workers", "2"], cwd=ROOT, stderr=subprocess.DEVNULL)
@@ -149,14 +149,15 @@ def test_the_python_api_without_out_writes_nothing(in_process, tmp_path, monkeyp
 
 
 @pytest.mark.slow
-def test_an_unreachable_scheduler_is_one_line_within_ten_seconds():
+def test_an_unreachable_scheduler_is_one_line_within_the_timeout(monkeypatch):
+    monkeypatch.setenv("OPIGA_DASK_TIMEOUT_S", "2")
     t0 = time.perf_counter()
     out = subprocess.run(
-        [sys.executable, "-m", "opiga_ti.tools.sweep", "--scheduler", "tcp://127.0.0.1:9", "--out",
+        [sys.executable, "-m", "opiga_ti.sweep", "--scheduler", "tcp://127.0.0.1:9", "--out",
          "/tmp/never-written", "--experiment", "encounters"],
         capture_output=True, text=True, cwd=ROOT,
     )  # fmt: skip
-    assert time.perf_counter() - t0 < 20  # 10 s to connect, plus Python and Dask imports
+    assert time.perf_counter() - t0 < 12  # 2 s to connect, plus Python and Dask imports
     assert out.returncode == 2 and out.stderr.count("\n") == 1
     assert out.stderr.startswith("error: cannot reach the Dask scheduler at tcp://127.0.0.1:9")
 

@@ -139,7 +139,7 @@ KILLED = SMALL.replace('"crw", "levy", "opiga"', '"crw", "opiga"')
 def test_a_killed_sweep_resumes_to_the_same_tables(tmp_path):
     cfg = _config(tmp_path, KILLED)
     flags = ["--experiment", "comparison", "--config", cfg, "--no-progress", "--no-figures"]
-    args = [sys.executable, "-m", "opiga_ti.tools.sweep", *flags]
+    args = [sys.executable, "-m", "opiga_ti.sweep", *flags]
     whole = tmp_path / "whole"  # uninterrupted: in this process (the kill needs its own)
     assert run_cli(main, [*flags, "--out", str(whole)]) == 0
     cut = tmp_path / "cut"
@@ -233,7 +233,7 @@ def test_the_cli_runs_as_a_module_with_a_one_line_error():
         [
             sys.executable,
             "-m",
-            "opiga_ti.tools.sweep",
+            "opiga_ti.sweep",
             "--arch",
             "cuda",
             "--experiment",

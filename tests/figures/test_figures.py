@@ -354,3 +354,29 @@ def test_bad_run_dir_is_one_line_error(tmp_path, capsys, kind):
     err = capsys.readouterr().err
     assert err.startswith("error: ") and len(err.strip().splitlines()) == 1
     assert "Traceback" not in err
+
+
+def test_a_plugin_given_to_the_figures_command_draws_its_figure(tmp_path, capsys):
+    from opiga_ti.figures import registry
+
+    plugin = tmp_path / "extra_figure.py"
+    plugin.write_text(
+        "from matplotlib.figure import Figure\n"
+        "from opiga_ti.figures.registry import figure\n\n"
+        "@figure('comparison', 'fig_extra.png')\n"
+        "def fig_extra(data):\n"
+        "    fig = Figure(figsize=(2, 2))\n"
+        "    fig.subplots().bar([0], [len(data.trials['comparison'])])\n"
+        "    return fig, 'An extra figure.'\n"
+    )
+    run = make_run(tmp_path / "run", n_trials=2)
+    try:
+        assert run_cli(main, [str(run), "--plugin", str(plugin), "--no-progress"]) == 0
+        assert (run / "figures" / "fig_extra.png").is_file()
+        assert "An extra figure." in (run / "report.md").read_text()
+    finally:
+        registry.FIGURES["comparison"] = [
+            (f, fn) for f, fn in registry.FIGURES["comparison"] if f != "fig_extra.png"
+        ]
+    assert run_cli(main, [str(run), "--plugin", str(tmp_path / "none.py")]) == 2
+    assert capsys.readouterr().err.strip().endswith("none.py not found")

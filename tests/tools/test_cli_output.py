@@ -17,7 +17,7 @@ def test_taichis_start_up_banner_stays_off_stdout():
 
 def test_a_closed_pipe_ends_the_command_quietly():
     proc = subprocess.Popen(
-        [sys.executable, "-m", "opiga_ti.tools.sweep", "--list"],
+        [sys.executable, "-m", "opiga_ti.sweep", "--list"],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )

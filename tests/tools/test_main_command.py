@@ -43,7 +43,7 @@ def test_the_module_runs_as_a_program():
         [sys.executable, "-m", "opiga_ti", "sweep", "--list"], capture_output=True, text=True
     )
     direct = subprocess.run(
-        [sys.executable, "-m", "opiga_ti.tools.sweep", "--list"], capture_output=True, text=True
+        [sys.executable, "-m", "opiga_ti.sweep", "--list"], capture_output=True, text=True
     )
     assert (
         listed.returncode == 0 and listed.stdout == direct.stdout and "comparison" in listed.stdout
