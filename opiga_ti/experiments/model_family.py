@@ -94,7 +94,7 @@ from ..core.detection import BRACKETS, DETECTIONS, KNOBS
 from ..core.errors import ConfigError
 from ..core.values import read_toml
 from ..core.version import __version__
-from ..results.folder import git_revision, write_atomic
+from ..results import folder as run_folder
 from .builtin import _comparison_cells, _encounter_cells, _generalization_cells
 from .chunks import compute_chunk, plan_chunks
 from .spec import (
@@ -439,7 +439,7 @@ def fit_variant(g: Grid, variant: Variant, arch: str, key: str) -> str:
         "check_trials": n,
         "duration_s": float(g.base.duration_s),
         "date": date.today().isoformat(),
-        "code_revision": f"{__version__}+{git_revision()}",
+        "code_revision": f"{__version__}+{run_folder.git_revision()}",
         "variant": variant.name,
         "stage": variant.stage,
         "parent": variant.parent or "",
@@ -492,7 +492,7 @@ def variant_profile(g: Grid, variant: Variant, context) -> dict:
         text = fit_variant(g, variant, context[1], key)
     for path in places:
         if not path.is_file():
-            write_atomic(path, lambda p, t=text: p.write_text(t))
+            run_folder.write_atomic(path, lambda p, t=text: p.write_text(t))
     data = read_toml(places[0], "model-family profile", "; delete it to refit")
     if not isinstance(data.get("profile"), dict) or not isinstance(data.get("screen"), dict):
         raise ConfigError(f"model-family profile {places[0]} lacks [profile] or [screen]")

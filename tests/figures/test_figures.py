@@ -370,6 +370,9 @@ def test_a_plugin_given_to_the_figures_command_draws_its_figure(tmp_path, capsys
         "    return fig, 'An extra figure.'\n"
     )
     run = make_run(tmp_path / "run", n_trials=2)
+    for folder in run.iterdir():  # only the comparison: the build draws little else
+        if folder.name != "comparison":
+            shutil.rmtree(folder)
     try:
         assert run_cli(main, [str(run), "--plugin", str(plugin), "--no-progress"]) == 0
         assert (run / "figures" / "fig_extra.png").is_file()
