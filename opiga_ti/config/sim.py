@@ -180,8 +180,8 @@ class SimConfig(Strict):
         return self.opiga.learning_time_s or environments.get(self.env).learning_time_s
 
     def section(self, name: str):
-        """The settings of algorithm `name`: its section of this config, or the defaults
-        of its registered settings class (None if it has none)."""
+        """The settings of algorithm or world feature `name`: its section of this config,
+        or the defaults of its registered settings class (None if it has none)."""
         if name in BUILT_IN_SECTIONS:
             return getattr(self, name)
         if name in self.plugins:
