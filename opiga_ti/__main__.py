@@ -64,8 +64,8 @@ def main(argv=None) -> int:
 
 
 def entry() -> None:
-    """The ``opiga-ti`` console script."""
-    sys.exit(main())
+    """The ``opiga-ti`` console script (a closed pipe ends it quietly, as every command)."""
+    sys.exit(run_cli(main))
 
 
 if __name__ == "__main__":

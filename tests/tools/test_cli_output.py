@@ -15,9 +15,10 @@ def test_taichis_start_up_banner_stays_off_stdout():
     assert done.stdout == "only this\n"
 
 
-def test_a_closed_pipe_ends_the_command_quietly():
+@pytest.mark.parametrize("command", [["opiga_ti.sweep", "--list"], ["opiga_ti", "--help"]])
+def test_a_closed_pipe_ends_the_command_quietly(command):
     proc = subprocess.Popen(
-        [sys.executable, "-m", "opiga_ti.sweep", "--list"],
+        [sys.executable, "-m", *command],
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
     )
