@@ -4,7 +4,7 @@ says by what. Run as `vulture opiga_ti kernels .ci/vulture_allow.py ...` (.ci/ru
 # ruff: noqa
 from kernels import codes, world
 from opiga_ti import __dir__, __getattr__
-from opiga_ti.controllers import base, cells
+from opiga_ti.controllers import base, las
 from opiga_ti.core import cli, values
 from opiga_ti.figures import arena
 from opiga_ti.world import layouts
@@ -14,8 +14,8 @@ world.World.sense  # phase 1 alone, for the sensing tests (tests/sim/test_world.
 __getattr__, __dir__  # the package's lazy names (PEP 562)
 base.Controller.options  # a plugin's settings (examples/spiral_search.py)
 (
-    cells.las_reward,
-    cells.las_penalty,
+    las.las_reward,
+    las.las_penalty,
 )  # the numpy twins of the LAS update (tests/controllers/test_baselines.py)
 cli.Parser._check_value  # argparse's hook for values outside choices=
 cli.Parser.error  # make_parser sets parser.error = fail; argparse calls it

@@ -11,8 +11,9 @@ import dataclasses
 from dataclasses import dataclass, field
 
 from .. import controllers
-from ..controllers.cells import LasConfig, ScaamConfig
+from ..controllers.las import LasConfig
 from ..controllers.opiga import OpigaConfig
+from ..controllers.scaam import ScaamConfig
 from ..controllers.walks import CrwConfig, LevyConfig
 from ..core.detection import DETECTIONS
 from ..core.errors import ConfigError

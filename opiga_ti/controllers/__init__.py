@@ -17,8 +17,9 @@ from ..core.errors import ConfigError
 from ..core.plugins import load_plugin
 from ..kernels.controller import KernelController
 from .base import Controller
-from .cells import LearningAutomataSearch, Scaam
+from .las import LearningAutomataSearch
 from .opiga import OpiGA
+from .scaam import Scaam
 from .walks import CorrelatedRandomWalk, LevyWalk
 
 ENTRY_POINTS = "opiga_ti.controllers"

@@ -6,7 +6,7 @@ from scipy.optimize import minimize_scalar
 
 from opiga_ti import SimConfig, simulate
 from opiga_ti.controllers import BUILT_IN, REGISTRY
-from opiga_ti.controllers.cells import las_penalty, las_reward
+from opiga_ti.controllers.las import las_penalty, las_reward
 from opiga_ti.sim.simulator import prepare
 from opiga_ti.world.layouts import LayoutSpec
 
