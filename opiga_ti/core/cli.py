@@ -110,6 +110,16 @@ def add_profile_option(parser) -> None:
     )
 
 
+def add_plugin_option(
+    parser, what: str = "register the controllers of this file or module (repeatable)"
+) -> None:
+    """`--plugin FILE.py|MODULE` (repeatable), imported by `core.plugins.load_plugin`;
+    `what` is its help (what the command's plugins register)."""
+    parser.add_argument(
+        "--plugin", action="append", default=[], metavar="FILE.py|MODULE", help=what
+    )
+
+
 def check_arch(arch: str) -> str:
     """`arch` if Taichi has such a backend; else a UsageError that names $OPIGA_ARCH when
     the value came from it."""

@@ -17,7 +17,7 @@ from ..analysis.claims import all_claims
 from ..analysis.paper import MissingData, agreement, sensitivity_effects
 from ..analysis.report import learning_markdown, render_report
 from ..analysis.stats import learning_time_table
-from ..core.cli import add_progress_option, make_parser, run_cli
+from ..core.cli import add_plugin_option, add_progress_option, make_parser, run_cli
 from ..core.plugins import load_plugin
 from ..results.folder import PAPER_EXPERIMENTS, load_run
 from ..world import environments
@@ -112,13 +112,10 @@ def build_parser():
     p.add_argument(
         "run_dir", metavar="RUN_DIR", help="a folder written by python -m opiga_ti.sweep"
     )
-    p.add_argument(
-        "--plugin",
-        action="append",
-        default=[],
-        metavar="FILE.py|MODULE",
-        help="import a plugin that registers an experiment's figures, claims or report "
-        "section (repeatable)",
+    add_plugin_option(
+        p,
+        "import a plugin that registers an experiment's figures, claims or report section "
+        "(repeatable)",
     )
     add_progress_option(p)
     return p

@@ -42,6 +42,7 @@ from ..core.cli import (
     CommaSeparated,
     add_alias,
     add_arch_option,
+    add_plugin_option,
     add_profile_option,
     add_progress_option,
     check_arch,
@@ -55,7 +56,6 @@ from ..experiments.spec import scaled_layout
 from ..kernels import codes
 from ..sim.simulator import simulate
 from ..world.layouts import LayoutSpec
-from .cli import add_plugin_option
 
 PHASES = {
     "static rays": codes.ABLATE_RAYS,

@@ -1,22 +1,12 @@
 """The command-line options that load extensions: `--plugin` (controllers from a file or
-module) and `--layout` (a layout file run as an environment). The rest of the plumbing is
-`opiga_ti.core.cli`."""
+module, `core.cli.add_plugin_option`) with `--layout` (a layout file run as an
+environment), and loading both. The rest of the plumbing is `opiga_ti.core.cli`."""
 
 from __future__ import annotations
 
 from ..controllers import load_plugins
+from ..core.cli import add_plugin_option
 from ..world.environments import environment_from_file
-
-
-def add_plugin_option(parser) -> None:
-    """`--plugin` (repeatable): modules that register controllers (`load_plugins`)."""
-    parser.add_argument(
-        "--plugin",
-        action="append",
-        default=[],
-        metavar="FILE.py|MODULE",
-        help="register the controllers of this file or module (repeatable)",
-    )
 
 
 def add_extension_options(parser) -> None:
