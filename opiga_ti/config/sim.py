@@ -17,6 +17,7 @@ from ..controllers.scaam import ScaamConfig
 from ..controllers.walks import CrwConfig, LevyConfig
 from ..core.detection import DETECTIONS
 from ..core.errors import ConfigError
+from ..core.registry import check_free
 from ..core.values import Sections, Seed, Strict, merge, steps
 from ..world import environments
 from ..world.layouts import LayoutSpec
@@ -211,9 +212,7 @@ def register_section(name: str, settings: type) -> None:
     `SimConfig.plugins`); ConfigError if a built-in section or another class has it."""
     if name in BUILT_IN_SECTIONS or name in {f.name for f in dataclasses.fields(SimConfig)}:
         raise ConfigError(f"config section {name!r} is the package's own")
-    known = FEATURE_SECTIONS.get(name, settings)
-    if (known.__module__, known.__qualname__) != (settings.__module__, settings.__qualname__):
-        raise ConfigError(f"config section {name!r} is already registered")
+    check_free(FEATURE_SECTIONS, name, settings, f"config section {name!r} is already registered")
     FEATURE_SECTIONS[name] = settings
 
 

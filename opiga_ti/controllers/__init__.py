@@ -15,6 +15,7 @@ from pathlib import Path
 from ..core import labels
 from ..core.errors import ConfigError
 from ..core.plugins import load_plugin
+from ..core.registry import check_free, check_name
 from ..kernels.controller import KernelController
 from .base import Controller
 from .las import LearningAutomataSearch
@@ -49,14 +50,8 @@ def register_controller(cls: type[Controller]) -> type[Controller]:
     if not (isinstance(cls, type) and issubclass(cls, Controller)):
         raise ConfigError(f"register_controller takes a Controller subclass, got {cls!r}")
     name = cls.name
-    if not (isinstance(name, str) and name.isidentifier() and name == name.lower()):
-        raise ConfigError(f"controller name must be a lowercase identifier, got {name!r}")
-    known = REGISTRY.get(name, cls)
-    # The same class defined again (a notebook cell run twice, a plugin reloaded) replaces
-    # it; another class of that name is refused.
-    again = (known.__module__, known.__qualname__) == (cls.__module__, cls.__qualname__)
-    if known is not cls and not again:
-        raise ConfigError(f"a controller named {name!r} is already registered")
+    check_name(name, "controller")
+    check_free(REGISTRY, name, cls, f"a controller named {name!r} is already registered")
     if not isinstance(cls.kernel, KernelController):
         raise ConfigError(f"controller {name!r}: kernel must be a KernelController")
     REGISTRY[name] = cls

@@ -30,6 +30,7 @@ import pandas as pd
 from .. import kernels
 from ..config.sim import SimConfig, register_section
 from ..core.errors import ConfigError
+from ..core.registry import check_free, check_name
 from ..kernels import codes
 from ..world.lanes import car_spacing, lane_point, start_cars
 from ..world.spatial import robot_cells
@@ -250,11 +251,8 @@ def register_feature(cls: type[Feature]) -> type[Feature]:
     if not (isinstance(cls, type) and issubclass(cls, Feature)):
         raise ConfigError(f"register_feature takes a Feature subclass, got {cls!r}")
     name = cls.name
-    if not (isinstance(name, str) and name.isidentifier() and name == name.lower()):
-        raise ConfigError(f"feature name must be a lowercase identifier, got {name!r}")
-    known = REGISTRY.get(name, cls)
-    if (known.__module__, known.__qualname__) != (cls.__module__, cls.__qualname__):
-        raise ConfigError(f"a feature named {name!r} is already registered")
+    check_name(name, "feature")
+    check_free(REGISTRY, name, cls, f"a feature named {name!r} is already registered")
     if not isinstance(cls.kernel, kernels.KernelFeature):
         raise ConfigError(f"feature {name!r}: kernel must be a kernels.KernelFeature")
     if cls.settings is not None:
