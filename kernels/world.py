@@ -15,6 +15,8 @@ Two schedules run the same `@ti.func` physics (kernels/sensing.py, physics.py, c
 
 from dataclasses import dataclass
 
+import numpy as np
+
 from .backend import Field, MatrixField, current_arch, ti
 from .cells import (
     _func_column_starts,
@@ -27,6 +29,7 @@ from .codes import IP_ROBOT_BINS, N_FP, N_IP
 from .controller import FieldSpec
 from .physics import NO_CLAIM, _func_act, _func_resolve
 from .sensing import _func_sense, _func_sense_cells, _func_sense_trial
+from .transfer import FieldCopier
 
 (
     PHASE_COUNT,
@@ -132,7 +135,7 @@ class World:
         sp = spatial or SpatialCapacity()
         # Every per-robot field, in slot order; spatial runs may permute slots (robots
         # sorted by cell for memory locality): `rid` keeps each robot's identity.
-        self.robot_fields: list = []
+        self.robot_fields: list[str] = []
         f32, i32 = ti.f32, ti.i32
         vec2 = ti.types.vector(2, f32)
 
@@ -192,8 +195,21 @@ class World:
             lead = {"robot": (T, N), "trial": (T,), "object": (T, objects)}[spec.kind]
             f = ti.field(dtypes[spec.dtype], lead + spec.extra)
             if spec.kind == "robot":
-                self.robot_fields.append(f)
+                self.robot_fields.append(spec.name)
             setattr(self, spec.name, f)
+        self.copier = FieldCopier({n: v for n, v in vars(self).items() if isinstance(v, Field)})
+
+    def read(self, name: str, lead: tuple = ()):
+        """A numpy copy of field `name` or of its leading block (`FieldCopier.read`)."""
+        return self.copier.read(name, lead)
+
+    def write(self, name: str, values, lead: tuple = ()) -> None:
+        """Write `values` into field `name` or its leading block (`FieldCopier.write`)."""
+        self.copier.write(name, values, lead)
+
+    def fill(self, name: str, value) -> None:
+        """Set every element of field `name` to `value`."""
+        self.copier.write(name, np.full(self.copier.shape(name), value))
 
     def reset_fields(self) -> None:
         """Fill every declared field with its reset value, one launch per 32 fields (a

@@ -138,20 +138,20 @@ class Batch:
         self.features = list(features)
 
     def get(self, name: str) -> np.ndarray:
-        block = getattr(self.world, name).to_numpy()[: self.n_trials, : self.n_robots]
+        block = self.world.read(name, self.shape)
         if self.rid is None:
-            return block.copy()
+            return block
         out = np.empty_like(block)
         out[self._t, self.rid] = block
         return out
 
     def set(self, name: str, values) -> None:
-        f = getattr(self.world, name)
-        full = f.to_numpy()
-        block = full[: self.n_trials, : self.n_robots]
-        values = np.broadcast_to(np.asarray(values, dtype=full.dtype), block.shape)
-        block[...] = values if self.rid is None else values[self._t, self.rid]
-        f.from_numpy(full)
+        copier = self.world.copier
+        shape = copier.shape(name, self.shape)
+        values = np.broadcast_to(np.asarray(values, dtype=copier.dtype(name)), shape)
+        if self.rid is not None:
+            values = values[self._t, self.rid]
+        self.world.write(name, values, self.shape)
 
     def take_events(self, trials: np.ndarray | None = None) -> np.ndarray:
         """(T, N) int32: the `kernels.codes.EV_*` bits each robot raised since they were
@@ -163,32 +163,27 @@ class Batch:
 
     def reorder(self, cell_m: float) -> None:
         """Sort each trial's robots into cell order in memory (identity kept in `rid`)."""
-        pos = self.world.pos.to_numpy()[: self.n_trials, : self.n_robots]
+        pos = self.world.read("pos", self.shape)
         key = np.floor(pos[..., 0] / cell_m) * 1e6 + np.floor(pos[..., 1] / cell_m)
         perm = np.argsort(key, axis=1, kind="stable")
-        for f in self.world.robot_fields:
-            full = f.to_numpy()
-            full[: self.n_trials, : self.n_robots] = full[: self.n_trials, : self.n_robots][
-                self._t, perm
-            ]
-            f.from_numpy(full)
-        self.rid = self.world.rid.to_numpy()[: self.n_trials, : self.n_robots].copy()
+        for name in self.world.robot_fields:
+            self.world.write(name, self.world.read(name, self.shape)[self._t, perm], self.shape)
+        self.rid = self.world.read("rid", self.shape)
 
     def get_trial(self, name: str) -> np.ndarray:
-        return getattr(self.world, name).to_numpy()[: self.n_trials].copy()
+        return self.world.read(name, (self.n_trials,))
 
     def get_objects(self, name: str) -> np.ndarray:
         """(T, O) copy of a per-object field (taken_by, pick_step, drop_step) in each
         layout's object order, whatever order the kernels number objects in."""
-        block = getattr(self.world, name).to_numpy()[: self.n_trials]
+        block = self.world.read(name, (self.n_trials,))
         if self.object_order is None:
-            return block.copy()
+            return block
         out = np.empty_like(block)
         out[self._t, self.object_order] = block
         return out
 
     def set_trial(self, name: str, values) -> None:
-        f = getattr(self.world, name)
-        full = f.to_numpy()
-        full[: self.n_trials] = values
-        f.from_numpy(full)
+        copier, lead = self.world.copier, (self.n_trials,)
+        values = np.asarray(values, dtype=copier.dtype(name))
+        self.world.write(name, np.broadcast_to(values, copier.shape(name, lead)), lead)

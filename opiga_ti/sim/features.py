@@ -116,9 +116,9 @@ class Nests(Feature):
             if self.scene.nest_of[k] is not None:
                 g = self.scene.nest_of[k].shape[0]
                 nest_of[k, :g, :g] = self.scene.nest_of[k]
-        world.nest.from_numpy(nest)
-        world.n_nests.from_numpy(n_nests)
-        world.nest_of.from_numpy(nest_of)
+        world.write("nest", nest)
+        world.write("n_nests", n_nests)
+        world.write("nest_of", nest_of)
 
 
 class Traffic(Feature):
@@ -178,7 +178,7 @@ class Traffic(Feature):
         lane = np.zeros(world.lane.shape + (4,), dtype=np.float32)
         for k, layout in enumerate(layouts):
             lane[k, : len(layout.lanes)] = layout.lanes
-        world.lane.from_numpy(lane)
+        world.write("lane", lane)
         T, C = batch.n_trials, config.layout.cars  # noqa: N806
         cars = {name: np.zeros((T, C), np.int32) for name in ("lane", "direction", "ahead")}
         cars["s"] = np.zeros((T, C))
@@ -192,29 +192,28 @@ class Traffic(Feature):
                     cars[name][mine] = value
         fields = {"lane": "car_lane", "direction": "car_dir", "ahead": "car_ahead", "s": "car_s"}
         for name, field_name in fields.items():
-            f = getattr(world, field_name)
-            full = np.zeros(f.shape, dtype=np.float32 if name == "s" else np.int32)
+            full = np.zeros(world.copier.shape(field_name), world.copier.dtype(field_name))
             full[:T, :C] = cars[name]
-            f.from_numpy(full)
+            world.write(field_name, full)
         self.cars = cars
         # Step 0's places: a car that does not move in the first step keeps them.
         lanes = np.stack([layouts[k].lanes for k in batch.layout_index])
         pos = np.zeros(world.car_pos.shape + (2,), dtype=np.float32)
         pos[:T, :C] = lane_point(lanes[np.arange(T)[:, None], cars["lane"]], cars["s"])
-        world.car_pos.from_numpy(pos)
-        world.car_stopped.fill(0)
-        world.car_near.fill(1)  # step 0: every car tests the robots
+        world.write("car_pos", pos)
+        world.fill("car_stopped", 0)
+        world.fill("car_near", 1)  # step 0: every car tests the robots
 
     def capture(self, world, batch, step: int) -> None:
-        pos = world.car_pos.to_numpy()[: batch.n_trials, : self.config.layout.cars]
+        pos = world.read("car_pos", (batch.n_trials, self.config.layout.cars))
         self.frames.append((step, pos))
 
     def after_sync(self, world) -> None:
-        world.car_far.fill(0)  # speeds may have changed: robots recount (kernels/traffic.py)
+        world.fill("car_far", 0)  # speeds may have changed: robots recount (kernels/traffic.py)
 
     def trial_columns(self, batch) -> dict:
         """`car_stop_s`: the seconds the trial's cars stood still, summed over its cars."""
-        stopped = batch.world.car_stopped.to_numpy()[: batch.n_trials, : self.config.layout.cars]
+        stopped = batch.world.read("car_stopped", (batch.n_trials, self.config.layout.cars))
         return {"car_stop_s": stopped.sum(axis=1) * self.config.dt_s}
 
     def tables(self, batch) -> dict:

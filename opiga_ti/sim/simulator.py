@@ -152,8 +152,8 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     for feature in features:
         feature.write_params(fp, ip)
     controller.write_params(fp, ip, layout)
-    world.fp.from_numpy(fp)
-    world.ip.from_numpy(ip)
+    world.write("fp", fp)
+    world.write("ip", ip)
 
 
 def make_layouts(config: SimConfig, seeds: np.ndarray) -> list[Layout]:
@@ -188,55 +188,55 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         has_buildings[k] = int(len(layout.buildings) > 0)
         g = scene.nav[k].shape[0]
         nav[k, :g, :g] = scene.nav[k]
-    world.n_obj.from_numpy(n_obj)
-    world.has_buildings.from_numpy(has_buildings)
+    world.write("n_obj", n_obj)
+    world.write("has_buildings", has_buildings)
     for feature in batch.features:
         feature.reset(world, batch)
-    (world.nav_code if scene.spatial else world.nav).from_numpy(nav)
-    world.home_steps.from_numpy(HOME_STEPS)
+    world.write("nav_code" if scene.spatial else "nav", nav)
+    world.write("home_steps", HOME_STEPS)
     if not scene.spatial:
         clr = np.full(world.clr.shape, -1.0, dtype=np.float32)
         for k, c in enumerate(scene.clr):
             clr[k, : c.shape[0], : c.shape[1]] = c
-        world.clr.from_numpy(clr)
+        world.write("clr", clr)
     else:
         rect = np.zeros(world.rect.shape + (4,), dtype=np.float32)
         for k, layout in enumerate(layouts):
             rect[k, : len(layout.buildings)] = layout.buildings
-        world.rect.from_numpy(rect)
+        world.write("rect", rect)
         counts = np.zeros(world.rect_bin_n.shape, dtype=np.int32)
         items = np.zeros(world.rect_bin.shape, dtype=np.int32)
         n_lay, bins, _, per_bin = scene.rects.items.shape  # a borrowed world may hold more
         counts[:n_lay, :bins, :bins] = scene.rects.counts
         items[:n_lay, :bins, :bins, :per_bin] = scene.rects.items
-        world.rect_bin_n.from_numpy(counts)
-        world.rect_bin.from_numpy(items)
+        world.write("rect_bin_n", counts)
+        world.write("rect_bin", items)
         index = scene.objects
         start = np.zeros(world.obj_start.shape, dtype=np.int32)
         start[: len(layouts), : index.start.shape[1]] = index.start
-        world.obj_start.from_numpy(start)
+        world.write("obj_start", start)
         order = np.tile(np.arange(cap_o), (cap_l, 1))  # kernel object k of layout l: order[l, k]
         for k, layout in enumerate(layouts):
             order[k, : len(layout.objects)] = index.order[k, : len(layout.objects)]
         obj = obj[np.arange(cap_l)[:, None], order]
         batch.object_order = order[batch.layout_index]
-        world.cell_count.fill(0)
-    world.obj.from_numpy(obj)
+        world.fill("cell_count", 0)
+    world.write("obj", obj)
 
     layout_of = np.zeros(cap_t, dtype=np.int32)
     layout_of[:T] = batch.layout_index
-    world.layout_of.from_numpy(layout_of)
-    world.n_left.from_numpy(n_obj[layout_of])
+    world.write("layout_of", layout_of)
+    world.write("n_left", n_obj[layout_of])
     seeds = np.zeros(cap_t, dtype=np.uint32)
     seeds[:T] = batch.seeds
-    world.tseed.from_numpy(seeds)
+    world.write("tseed", seeds)
     world.reset_fields()
 
     pos = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
     for t in range(T):
         pos[t, :N] = scene.starts[layout_of[t]]
-    world.pos.from_numpy(pos)
-    world.pos_prev.from_numpy(pos)
+    world.write("pos", pos)
+    world.write("pos_prev", pos)
     u = uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, S_START_HEADING)
     dirv = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
     if config.robot.headings == "compass4":  # the kernels' _func_compass_angle, in numpy
@@ -245,10 +245,10 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         dirv[:T, :N] = np.stack([np.cos(2 * np.pi * u), np.sin(2 * np.pi * u)], axis=-1)
     dirv[T:, :, 0] = 1.0
     dirv[:, N:, 0] = 1.0
-    world.dirv.from_numpy(dirv)
+    world.write("dirv", dirv)
     rid = np.zeros(world.rid.shape, dtype=np.int32)
     rid[:] = np.arange(cap_n)[None, :]
-    world.rid.from_numpy(rid)
+    world.write("rid", rid)
 
 
 def _checked_layouts(config: SimConfig, layouts, layout_index) -> np.ndarray:
