@@ -11,6 +11,7 @@ os.environ.setdefault("ENABLE_TAICHI_HEADER_PRINT", "0")
 os.environ.setdefault("TI_SKIP_VERSION_CHECK", "ON")
 
 import taichi as ti  # noqa: E402
+from taichi.lang.ast import ast_transformer_utils  # noqa: E402
 from taichi.lang.field import Field  # noqa: E402, F401
 from taichi.lang.matrix import MatrixField  # noqa: E402, F401
 
@@ -18,6 +19,7 @@ from ..core.errors import ArchUnavailable  # noqa: E402, F401
 from ..core.values import ARCHES  # noqa: E402
 
 PIN_ENV = "OPIGA_PIN_THREADS"  # "1": pin Taichi's CPU threads, one per core
+EXCERPTS_ENV = "OPIGA_TAICHI_EXCERPTS"  # "0": Taichi's compile errors without source lines
 _state = {"arch": None, "threads": None, "pinned": []}
 
 
@@ -30,7 +32,8 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
         threads: CPU worker threads (None: Taichi's default, all cores).
 
     With OPIGA_PIN_THREADS=1 in the environment, the threads Taichi starts on CPU
-    are pinned, one core each, in turn (`pin_new_threads`).
+    are pinned, one core each, in turn (`pin_new_threads`); with OPIGA_TAICHI_EXCERPTS=0,
+    compile errors are noted briefly (`brief_source_notes`).
     """
     if arch not in ARCHES:
         raise ValueError(f"unknown arch {arch!r}; choose one of {', '.join(ARCHES)}")
@@ -46,6 +49,7 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
         kwargs["cpu_max_num_threads"] = int(threads)
     target = {"cpu": ti.cpu, "cuda": ti.cuda, "vulkan": ti.vulkan}[arch]
     pin = pin_requested()
+    brief_source_notes()
     before = _thread_ids()
     try:
         # ti.init prints "[Taichi] Starting on arch=..." to stdout, which is the commands' own.
@@ -61,6 +65,30 @@ def init(arch: str = "cpu", threads: int | None = None) -> None:
     _state.update(arch=arch, threads=threads)
     if pin and arch == "cpu":
         _state["pinned"] = pin_new_threads(before)
+
+
+def brief_source_notes() -> bool:
+    """With OPIGA_TAICHI_EXCERPTS=0, make Taichi's compile-error notes name the file, line
+    and function only; returns whether it did.
+
+    Taichi formats, for every statement and expression it compiles, the source lines
+    with carets under the node, to show if compiling fails there: about half the time
+    of its Python frontend, which runs even when a kernel comes from the offline cache.
+    The generated code is the same either way. Unset or "1": Taichi's own notes.
+    """
+    value = os.environ.get(EXCERPTS_ENV, "1")
+    if value not in ("0", "1"):
+        raise ArchUnavailable(f"{EXCERPTS_ENV} must be 0 or 1, got {value!r}")
+    context = getattr(ast_transformer_utils, "ASTTransformerContext", None)
+    if value == "1" or not hasattr(context, "get_pos_info"):
+        return False
+    context.get_pos_info = _file_and_line
+    return True
+
+
+def _file_and_line(ctx, node) -> str:
+    line = node.lineno + ctx.lineno_offset
+    return f'File "{ctx.file}", line {line}, in {ctx.func.func.__name__}:\n'
 
 
 def pin_requested() -> bool:

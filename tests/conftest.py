@@ -10,6 +10,11 @@ The tests compile without Taichi's CFG passes (`TI_CFG_OPTIMIZATION=0`): compili
 most of the suite's time and about 40 % faster so, and no result changes (every table
 of 72 configs identical, CONTRIBUTING.md; `tests/test_compile_settings.py` checks one
 config against the default). Runs outside the tests keep Taichi's default.
+
+Their compile-error notes give the file and line without the source excerpt
+(`OPIGA_TAICHI_EXCERPTS=0`, kernels/backend.py): formatting excerpts for every node is
+about half of Taichi's Python frontend, which runs for every kernel even when its code
+comes from the offline cache; the generated code is the same.
 """
 
 import os
@@ -25,6 +30,7 @@ KERNEL_CACHE = ROOT / ".ticache"  # ignored by git
 os.environ.setdefault("TI_OFFLINE_CACHE_FILE_PATH", str(KERNEL_CACHE))
 os.environ.setdefault("TI_CPU_MAX_NUM_THREADS", "1")
 os.environ.setdefault("TI_CFG_OPTIMIZATION", "0")
+os.environ.setdefault("OPIGA_TAICHI_EXCERPTS", "0")
 
 from opiga_ti import kernels  # noqa: E402  (after the environment above)
 from opiga_ti.controllers import BUILT_IN, load_plugin  # noqa: E402

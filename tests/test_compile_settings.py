@@ -1,6 +1,6 @@
-"""The tests' compile setting (tests/conftest.py: Taichi's CFG passes off) changes no
-result: a run compiled with Taichi's default, in a process of its own, gives the tables
-this process gives."""
+"""The tests' compile settings (tests/conftest.py: Taichi's CFG passes off, brief
+compile-error notes) change no result: a run compiled with Taichi's defaults, in a
+process of its own, gives the tables this process gives."""
 
 import json
 import os
@@ -27,9 +27,10 @@ print(json.dumps({{t: table_hash(getattr(r, t)) for t in {TABLES!r}}}))
 
 @pytest.mark.slow
 def test_the_default_compile_gives_the_tests_tables(tmp_path):
-    assert os.environ["TI_CFG_OPTIMIZATION"] == "0"
+    assert os.environ["TI_CFG_OPTIMIZATION"] == os.environ["OPIGA_TAICHI_EXCERPTS"] == "0"
     ours = simulate(SimConfig.paper(**CONFIG))
-    env = {**os.environ, "TI_CFG_OPTIMIZATION": "1", "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path)}
+    defaults = {"TI_CFG_OPTIMIZATION": "1", "OPIGA_TAICHI_EXCERPTS": "1"}
+    env = {**os.environ, **defaults, "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path)}
     out = subprocess.run(
         [sys.executable, "-c", SCRIPT],
         capture_output=True, text=True, env=env, check=True, cwd=Path(__file__).parent.parent,
@@ -37,3 +38,29 @@ def test_the_default_compile_gives_the_tests_tables(tmp_path):
     theirs = json.loads(out.stdout.strip().splitlines()[-1])
     assert theirs == {t: table_hash(getattr(ours, t)) for t in TABLES}
     assert ours.trials["collisions"].sum() > 0 and ours.trials["pickups"].sum() > 0
+
+
+def test_a_compile_error_still_names_its_file_line_and_kernel():
+    from opiga_ti.kernels.backend import ti
+
+    @ti.kernel
+    def broken() -> ti.i32:
+        return no_such_name  # noqa: F821
+
+    with pytest.raises(Exception, match="no_such_name") as raised:
+        broken()
+    source = Path(__file__).read_text().splitlines()
+    line = next(k for k, text in enumerate(source, 1) if "return no_such_name" in text)
+    message = str(raised.value)
+    assert f'File "{__file__}", line {line}, in broken:' in message
+    assert "^" not in message  # the brief note: no source excerpt under it
+
+
+def test_a_bad_excerpts_setting_is_refused(monkeypatch):
+    from opiga_ti.kernels import backend
+
+    from opiga_ti.core.errors import ArchUnavailable
+
+    monkeypatch.setenv("OPIGA_TAICHI_EXCERPTS", "yes")
+    with pytest.raises(ArchUnavailable, match="OPIGA_TAICHI_EXCERPTS must be 0 or 1"):
+        backend.brief_source_notes()
