@@ -27,7 +27,7 @@ print(json.dumps({{t: table_hash(getattr(r, t)) for t in {TABLES!r}}}))
 
 @pytest.mark.slow
 def test_the_default_compile_gives_the_tests_tables(tmp_path):
-    assert os.environ["TI_CFG_OPTIMIZATION"] == os.environ["OPIGA_TAICHI_EXCERPTS"] == "0"
+    assert os.environ["TI_CFG_OPTIMIZATION"] == "0"
     ours = simulate(SimConfig.paper(**CONFIG))
     defaults = {"TI_CFG_OPTIMIZATION": "1", "OPIGA_TAICHI_EXCERPTS": "1"}
     env = {**os.environ, **defaults, "TI_OFFLINE_CACHE_FILE_PATH": str(tmp_path)}
@@ -40,6 +40,9 @@ def test_the_default_compile_gives_the_tests_tables(tmp_path):
     assert ours.trials["collisions"].sum() > 0 and ours.trials["pickups"].sum() > 0
 
 
+@pytest.mark.skipif(
+    os.environ.get("OPIGA_TAICHI_EXCERPTS") != "0", reason="Taichi's full notes asked for"
+)
 def test_a_compile_error_still_names_its_file_line_and_kernel():
     from opiga_ti.kernels.backend import ti
 
