@@ -4,8 +4,8 @@ Taichi's own `field.to_numpy()` and `field.from_numpy()` compile a kernel for ev
 they meet, in each direction: about 55 ms each on a 2-core machine, and a world has some
 sixty fields, so a new world cost seconds of compiling before its first step. Here the
 fields of one element type (f32, i32, u32, u8 scalars; f32 or i32 vectors of one length)
-share a read kernel and a write kernel, which pick the field by its place in the group at
-run time. A copy may take a leading block of a field (the first trials and robots of a
+share one copy kernel for each direction, which picks the field by its place in the
+group at run time. A copy may take a leading block of a field (the first trials and robots of a
 larger world) rather than all of it.
 """
 
@@ -56,8 +56,8 @@ class FieldCopier:
         width = _width(f)
         out = np.empty((_count(block), width) if width > 1 else _count(block), self.dtype(name))
         group, k = self._place[name]
-        self._read(group, k, _dims(block), out)
-        return out.reshape(block + ((width,) if width > 1 else ()))
+        self._copy(group, k, _dims(block), out, True)
+        return out.reshape(self.shape(name, lead))
 
     def write(self, name: str, values, lead: tuple = ()) -> None:
         """Write `values` (the shape `read(name, lead)` gives) into field `name`; the
@@ -71,11 +71,12 @@ class FieldCopier:
             raise ValueError(f"field {name!r}: values of shape {values.shape}, not {shape}")
         flat = np.ascontiguousarray(values).reshape((_count(block), width) if width > 1 else -1)
         group, k = self._place[name]
-        self._write(group, k, _dims(block), flat)
+        self._copy(group, k, _dims(block), flat, False)
 
     @ti.kernel
-    def _read(self, group: ti.template(), k: ti.i32, dims: ti.types.vector(MAX_DIMS, ti.i32),
-              out: ti.types.ndarray()):  # fmt: skip
+    def _copy(self, group: ti.template(), k: ti.i32, dims: ti.types.vector(MAX_DIMS, ti.i32),
+              flat: ti.types.ndarray(), to_numpy: ti.template()):  # fmt: skip
+        """Copy field k of `group` to `flat` (to_numpy) or from it, in the block `dims`."""
         fields = ti.static(self._groups[group])
         for q in range(dims[0] * dims[1] * dims[2] * dims[3]):
             place = _unflatten(q, dims)
@@ -85,25 +86,14 @@ class FieldCopier:
                     index = ti.Vector([place[a] for a in ti.static(range(len(f.shape)))])
                     if ti.static(isinstance(f, MatrixField)):
                         for c in ti.static(range(f.n)):
-                            out[q, c] = f[index][c]
+                            if ti.static(to_numpy):
+                                flat[q, c] = f[index][c]
+                            else:
+                                f[index][c] = flat[q, c]
+                    elif ti.static(to_numpy):
+                        flat[q] = f[index]
                     else:
-                        out[q] = f[index]
-
-    @ti.kernel
-    def _write(self, group: ti.template(), k: ti.i32, dims: ti.types.vector(MAX_DIMS, ti.i32),
-               values: ti.types.ndarray()):  # fmt: skip
-        fields = ti.static(self._groups[group])
-        for q in range(dims[0] * dims[1] * dims[2] * dims[3]):
-            place = _unflatten(q, dims)
-            for j in ti.static(range(len(fields))):
-                if k == j:
-                    f = ti.static(fields[j])
-                    index = ti.Vector([place[a] for a in ti.static(range(len(f.shape)))])
-                    if ti.static(isinstance(f, MatrixField)):
-                        for c in ti.static(range(f.n)):
-                            f[index][c] = values[q, c]
-                    else:
-                        f[index] = values[q]
+                        f[index] = flat[q]
 
 
 @ti.func
