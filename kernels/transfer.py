@@ -51,10 +51,8 @@ class FieldCopier:
     def read(self, name: str, lead: tuple = ()) -> np.ndarray:
         """A new array of field `name`, or of its block ``[:lead[0], :lead[1], ...]`` (the
         dimensions after `lead` whole); vector fields add their components as a last axis."""
-        f = self._fields[name]
-        block = _block(name, f, lead)
-        width = _width(f)
-        out = np.empty((_count(block), width) if width > 1 else _count(block), self.dtype(name))
+        block = _block(name, self._fields[name], lead)
+        out = np.empty(self._flat_shape(name, block), self.dtype(name))
         group, k = self._place[name]
         self._copy(group, k, _dims(block), out, True)
         return out.reshape(self.shape(name, lead))
@@ -62,16 +60,19 @@ class FieldCopier:
     def write(self, name: str, values, lead: tuple = ()) -> None:
         """Write `values` (the shape `read(name, lead)` gives) into field `name`; the
         rest of the field keeps its contents."""
-        f = self._fields[name]
-        block = _block(name, f, lead)
-        width = _width(f)
+        block = _block(name, self._fields[name], lead)
         shape = self.shape(name, lead)
         values = np.asarray(values, dtype=self.dtype(name))
         if values.shape != shape:
             raise ValueError(f"field {name!r}: values of shape {values.shape}, not {shape}")
-        flat = np.ascontiguousarray(values).reshape((_count(block), width) if width > 1 else -1)
+        flat = np.ascontiguousarray(values).reshape(self._flat_shape(name, block))
         group, k = self._place[name]
         self._copy(group, k, _dims(block), flat, False)
+
+    def _flat_shape(self, name: str, block: tuple) -> tuple:
+        """The kernel's view of a block: one row per element, a column per component."""
+        width = _width(self._fields[name])
+        return (_count(block), width) if width > 1 else (_count(block),)
 
     @ti.kernel
     def _copy(self, group: ti.template(), k: ti.i32, dims: ti.types.vector(MAX_DIMS, ti.i32),
