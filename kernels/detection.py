@@ -125,8 +125,11 @@ def _func_viewpoint_draw(w: ti.template(), t, i, cell, q):
 
 
 @ti.func
-def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look):
+def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look, vis_now, vis_prev):
     """1 if robot i (at p, looking along `look`) recognises object o (at q) this step.
+    vis_now, vis_prev: whether the object is in view now and was a step earlier, as the
+    sightings counters found them (`_func_count_sighting`), or -1 where they did not
+    look (then they are computed here, only where the answer needs them).
     Its approach target always (recognised when first seen). Otherwise by
     IP_DETECTION:
 
@@ -147,7 +150,15 @@ def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look):
         chance = w.fp[FP_RECOGNISE_VIEWPOINT]
         if chance < 1.0 and o != target:
             known = 0
-            if _func_in_view(w, t, lay, p, look, q) == 1:
+            # Every term is pure: the cheap region test, then the draw (which rejects
+            # almost every candidate), then the line of sight.
+            if vis_now < 0:
+                region = _func_in_region(w, p, look, q)
+                if region > 0:
+                    if _func_viewpoint_draw(w, t, i, _func_view_cell(w, p), q) < chance:
+                        if region == 1 or _func_line_of_sight(w, t, lay, p, q) == 1:
+                            known = 1
+            elif vis_now == 1:
                 if _func_viewpoint_draw(w, t, i, _func_view_cell(w, p), q) < chance:
                     known = 1
     elif mode == DETECT_PER_SECOND:
@@ -159,10 +170,19 @@ def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look):
         chance = w.fp[FP_RECOGNISE_SIGHTING]
         if mode == DETECT_PER_SIGHTING:
             if chance < 1.0:
+                # Pure terms again, the draw before the line-of-sight traces. Per sighting
+                # `sight` is `look_prev`, so the counters' vis_prev answers the same test.
                 known = 0
-                if _func_in_view(w, t, lay, p, look, q) == 1:
-                    if _func_in_view(w, t, lay, w.pos_prev[t, i], w.sight[t, i], q) == 0:
-                        if _func_sighting_draw(w, t, i, step, q) < chance:
+                region = 0 if vis_now == 0 else _func_in_region(w, p, look, q)
+                if region > 0 and _func_sighting_draw(w, t, i, step, q) < chance:
+                    now = vis_now
+                    if now < 0:
+                        now = 1 if region == 1 else _func_line_of_sight(w, t, lay, p, q)
+                    if now == 1:
+                        before = vis_prev
+                        if before < 0:
+                            before = _func_in_view(w, t, lay, w.pos_prev[t, i], w.sight[t, i], q)
+                        if before == 0:
                             known = 1
         elif chance < 1.0 or w.ip[IP_DWELL_STEPS] > 0:
             known = 0
@@ -228,10 +248,14 @@ def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look):
     comes into view or the robot into a new cell, from a viewpoint whose outcome is new
     (`_func_new_viewpoint`); `turn_draws` +1 for a draw on
     a step whose look differs from the step before's (a turn). One thread owns a robot:
-    plain increments."""
-    if _func_in_view(w, t, lay, p, look, q) == 1:
+    plain increments. Returns (in view now, in view from a step earlier; -1 where not
+    looked at: not in view now), for `_func_recognised`."""
+    vis_now = _func_in_view(w, t, lay, p, look, q)
+    vis_prev = -1
+    if vis_now == 1:
         prev = w.look_prev[t, i]
-        entered = 1 - _func_in_view(w, t, lay, w.pos_prev[t, i], prev, q)
+        vis_prev = _func_in_view(w, t, lay, w.pos_prev[t, i], prev, q)
+        entered = 1 - vis_prev
         w.views[t, i] = w.views[t, i] + entered
         mode = w.ip[IP_DETECTION]
         draw = entered
@@ -250,6 +274,7 @@ def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look):
             w.draws[t, i] = w.draws[t, i] + 1
             if prev.dot(prev) > 0.0 and look.dot(prev) < 0.9999 * ti.sqrt(prev.dot(prev)):
                 w.turn_draws[t, i] = w.turn_draws[t, i] + 1
+    return vis_now, vis_prev
 
 
 @ti.func

@@ -185,12 +185,13 @@ def _func_consider_object(
     dv = q - p
     d2 = dv.dot(dv)
     if d2 < reach2:
+        vis_now, vis_prev = -1, -1
         if state == SEARCHING and w.taken_by[t, o] < 0:
-            _func_count_sighting(w, t, i, step, lay, o, q, p, look)
+            vis_now, vis_prev = _func_count_sighting(w, t, i, step, lay, o, q, p, look)
         pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
         view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
         if (pick | view) & (w.taken_by[t, o] < 0):
-            if _func_recognised(w, t, i, step, lay, o, q, target, p, look) == 1:
+            if _func_recognised(w, t, i, step, lay, o, q, target, p, look, vis_now, vis_prev) == 1:
                 if pick:
                     best_pick = d2
                     candidate = o

@@ -17,7 +17,15 @@ profile shipped before per-viewpoint detection became the default;
 `tests/data/per_sighting_hashes.json` holds their hashes as computed before that change.
 
 The per-robot and per-trial counters of what robots see (`COUNTER_COLUMNS`) are new
-columns, left out of the hashes: every column the tables had keeps its values.
+columns, left out of the hashes of those two sets: every column the tables had keeps its
+values.
+
+The "default" set runs the current defaults and hashes every column, counters included:
+every built-in algorithm in RN, PL and Urban (10 robots, 2 trials, 60 s) in the paper
+regime of the shipped profile and in the ideal regime, plus spatial worlds, several
+nests and cars (`default_configs`). `tests/data/default_hashes.json` holds their hashes
+as computed before the step's exact speed cuts; a change that means to keep results
+must keep them.
 """
 
 from __future__ import annotations
@@ -51,6 +59,8 @@ def check_configs(which: str = "first"):
     """{name: SimConfig} of the check configs of set `which` ("first" or "per_sighting")."""
     if which == "per_sighting":
         return per_sighting_configs()
+    if which == "default":
+        return default_configs()
     from opiga_ti import SimConfig
     from opiga_ti.config.regimes import PROFILES, in_regime
 
@@ -87,10 +97,49 @@ def per_sighting_configs():
     }
 
 
-def table_hash(frame: pd.DataFrame | None) -> str:
+def default_configs():
+    """{name: SimConfig}: the current defaults, every built-in algorithm in RN, PL and
+    Urban in the paper and ideal regimes (10 robots, 2 trials, 60 s), and wider worlds:
+    spatial (RN and Urban, 300 robots), two nests, cars."""
+    import dataclasses
+
+    from opiga_ti import SimConfig
+    from opiga_ti.config.regimes import in_regime
+
+    configs = {}
+    for regime in ("paper", "ideal"):
+        for env in ("rn", "pl", "urban"):
+            for alg in ALGORITHMS:
+                base = SimConfig(
+                    env=env, algorithm=alg, n_robots=10, n_trials=2, duration_s=60.0, seed=5
+                )
+                configs[f"{regime}/{env}/{alg}"] = in_regime(base, regime)
+    from opiga_ti.experiments.spec import scaled_layout
+    from opiga_ti.world.layouts import LayoutSpec
+
+    wide = scaled_layout(LayoutSpec(), (300 / 15) ** 0.5)  # the paper's density
+    for env in ("rn", "urban"):
+        for alg in ("crw", "opiga"):
+            base = SimConfig(
+                env=env, algorithm=alg, n_robots=300, n_trials=1, duration_s=20.0, seed=5,
+                spatial="on", start="spread", layout=wide,
+            )  # fmt: skip
+            configs[f"spatial/{env}/{alg}"] = in_regime(base, "paper")
+    urban = SimConfig(env="urban", n_robots=10, n_trials=2, duration_s=60.0, seed=5)
+    configs["nests/urban/las"] = in_regime(
+        urban.replace(algorithm="las", layout=dataclasses.replace(urban.layout, nests_per_side=2)),
+        "paper",
+    )
+    configs["cars/urban/levy"] = in_regime(
+        urban.replace(algorithm="levy", layout=dataclasses.replace(urban.layout, cars=4)), "paper"
+    )
+    return configs
+
+
+def table_hash(frame: pd.DataFrame | None, counters: bool = False) -> str:
     if frame is None:
         return "none"
-    skip = TIMING_COLUMNS + COUNTER_COLUMNS
+    skip = TIMING_COLUMNS + (() if counters else COUNTER_COLUMNS)
     frame = frame.drop(columns=[c for c in skip if c in frame.columns])
     return frame_hash(frame)
 
@@ -103,14 +152,14 @@ def hashes(which: str = "first") -> dict:
     out = {}
     for name, config in check_configs(which).items():
         result = simulate(config)
-        out[name] = {t: table_hash(getattr(result, t)) for t in TABLES}
+        out[name] = {t: table_hash(getattr(result, t), which == "default") for t in TABLES}
     return out
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--check", help="a saved print to compare with")
-    parser.add_argument("--set", default="first", choices=("first", "per_sighting"))
+    parser.add_argument("--set", default="first", choices=("first", "per_sighting", "default"))
     args = parser.parse_args(argv)
     now = hashes(args.set)
     if args.check is None:
