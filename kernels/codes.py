@@ -96,7 +96,11 @@ FP_RECOGNISE_VIEWPOINT = 45  # probability that an object in view from a new pla
 FP_VIEW_CELL_INV = (
     46  # 1 / side (m) of the cells that are one viewpoint (detection "per_viewpoint")
 )
-N_FP = 47
+FP_CAND_INV = 47  # 1 / side (m) of the object-candidate cells, grid worlds (CAND_CELLS a side)
+N_FP = 48
+# Grid worlds: the arena is cut into CAND_CELLS x CAND_CELLS cells, each with the bit set
+# of the objects a robot anywhere in it may reach (kernels/physics.py, the object scan).
+CAND_CELLS = 32
 
 # Integer parameters (field `ip`).
 IP_WINDOW = 0  # steps per strategy duration

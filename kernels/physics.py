@@ -21,6 +21,7 @@ from .backend import ti
 from .codes import (
     ABLATE_OBJECTS,
     APPROACHING,
+    CAND_CELLS,
     DETECT_DWELL,
     DETECT_PER_SIGHTING,
     EV_COLLISION,
@@ -30,6 +31,7 @@ from .codes import (
     FP_CAMERA_COS,
     FP_CAMERA_RANGE,
     FP_CAMERA_SIN,
+    FP_CAND_INV,
     FP_DT,
     FP_NAV_CELL,
     FP_NAV_CELL_INV,
@@ -37,6 +39,7 @@ from .codes import (
     FP_OBJ_BIN_INV,
     FP_PICKUP_DIST,
     FP_RADIUS,
+    FP_SIDE,
     HOMING,
     IP_AVOID_HOLD,
     IP_COLLISION_STOP,
@@ -155,56 +158,52 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 @ti.func
 def _func_consider_object(
-    w: ti.template(),
-    t,
-    i,
-    step,
-    lay,
-    target,
-    o,
-    q,
-    p,
-    d_old,
-    look,
-    state,
-    cam_cos,
-    reach2,
-    best_pick,
-    candidate,
-    best_seen,
-    seen,
-    best_look,
-    looked,
+    w: ti.template(), t, i, step, lay, o, p, d_old, look, state, target, limits, best, ids
 ):
-    """Object o (at q) as a pickup candidate (nearest within reach) or a camera sighting
+    """Object o as a pickup candidate (nearest within reach) or a camera sighting
     (nearest in the field of view); ties go to the lower index, whatever the scan order.
-    reach2: the larger of the squared pickup and camera ranges (m^2); target: the
-    robot's approach target or -1. Only a recognised object counts (`_func_recognised`).
-    Dwell detection also keeps the nearest untaken object where the robot looks
-    (`best_look`, m^2, and `looked`)."""
+    target: the approach target or -1; limits: (cos of the camera's half angle, the
+    larger of the squared pickup and camera ranges in m^2). best (m^2) and ids, each
+    (pick, seen, look): the nearest so far and its object (-1: none). Only a recognised
+    object counts (`_func_recognised`). Dwell detection also keeps the nearest untaken
+    object where the robot looks (`look`)."""
+    q = w.obj[lay, o]
     dv = q - p
     d2 = dv.dot(dv)
-    if d2 < reach2:
+    if d2 < limits[1]:
         vis_now, vis_prev = -1, -1
         if state == SEARCHING and w.taken_by[t, o] < 0:
             vis_now, vis_prev = _func_count_sighting(w, t, i, step, lay, o, q, p, look)
-        pick = (d2 < best_pick) | ((d2 == best_pick) & (o < candidate))
-        view = (state == SEARCHING) & ((d2 < best_seen) | ((d2 == best_seen) & (o < seen)))
+        pick = (d2 < best[0]) | ((d2 == best[0]) & (o < ids[0]))
+        view = (state == SEARCHING) & ((d2 < best[1]) | ((d2 == best[1]) & (o < ids[1])))
         if (pick | view) & (w.taken_by[t, o] < 0):
             if _func_recognised(w, t, i, step, lay, o, q, target, p, look, vis_now, vis_prev) == 1:
                 if pick:
-                    best_pick = d2
-                    candidate = o
-                elif dv.dot(d_old) >= cam_cos * ti.sqrt(d2):
-                    best_seen = d2
-                    seen = o
+                    best[0] = d2
+                    ids[0] = o
+                elif dv.dot(d_old) >= limits[0] * ti.sqrt(d2):
+                    best[1] = d2
+                    ids[1] = o
         if w.ip[IP_DETECTION] == DETECT_DWELL:
-            nearer = (d2 < best_look) | ((d2 == best_look) & (o < looked))
+            nearer = (d2 < best[2]) | ((d2 == best[2]) & (o < ids[2]))
             if nearer & (w.taken_by[t, o] < 0):
                 if _func_in_region(w, p, look, q) > 0:
-                    best_look = d2
-                    looked = o
-    return best_pick, candidate, best_seen, seen, best_look, looked
+                    best[2] = d2
+                    ids[2] = o
+    return best, ids
+
+
+@ti.func
+def _func_candidates(w: ti.template(), lay, cx, cy, inside, k):
+    """Word k (u32) of the bit set of the objects a robot in candidate cell (cx, cy) of a
+    grid world may reach (`obj_cand`, opiga_ti.sim.scene.object_candidates): every
+    object of the layout within reach of some point of the cell. A robot outside the
+    arena (inside == 0) gets every object of the layout."""
+    bits = w.obj_cand[lay, cx, cy, k]
+    if inside == 0:
+        n = w.n_obj[lay] - 32 * k
+        bits = ti.u32(0xFFFFFFFF) if n >= 32 else (ti.u32(1) << ti.cast(n, ti.u32)) - ti.u32(1)
+    return bits
 
 
 @ti.func
@@ -265,60 +264,44 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         pick2 = w.fp[FP_PICKUP_DIST] * w.fp[FP_PICKUP_DIST]
         cam_range = w.fp[FP_CAMERA_RANGE]
         cam2 = cam_range * cam_range
-        cam_cos = w.fp[FP_CAMERA_COS]
-        best_pick = pick2
-        seen = -1
         target = w.target[t, i] if state == APPROACHING else -1
-        best_seen = cam2
         reach2 = ti.max(pick2, cam2)
-        best_look = reach2
+        limits = ti.Vector([w.fp[FP_CAMERA_COS], reach2])
+        best = ti.Vector([pick2, cam2, reach2])  # m^2: pickup, camera, dwell look
+        ids = ti.Vector([-1, -1, -1])
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
-                # Spatial worlds: objects are numbered in bin order, so one run of
-                # memory per column of bins under the box that holds the pickup disc
-                # and the view. Grid worlds: one run, every object.
-                x0, x1, y0, y1, n_bins = 0, 0, 0, 0, 0
                 if ti.static(w.spatial):
+                    # Objects are numbered in bin order: one run of memory per column of
+                    # bins under the box that holds the pickup disc and the view.
                     lo, hi = _func_scan_box(w, p, d_old, state)
                     inv = w.fp[FP_OBJ_BIN_INV]
                     n_bins = w.ip[IP_OBJ_BINS]
                     x0, y0 = _func_bin(lo, inv, n_bins)
                     x1, y1 = _func_bin(hi, inv, n_bins)
-                for x in range(x0, x1 + 1):
-                    first, last = 0, w.n_obj[lay]
-                    if ti.static(w.spatial):
+                    for x in range(x0, x1 + 1):
                         first = w.obj_start[lay, x * n_bins + y0]
-                        last = w.obj_start[lay, x * n_bins + y1 + 1]
-                    for o in range(first, last):
-                        (
-                            best_pick,
-                            candidate,
-                            best_seen,
-                            seen,
-                            best_look,
-                            looked,
-                        ) = _func_consider_object(
-                            w,
-                            t,
-                            i,
-                            step,
-                            lay,
-                            target,
-                            o,
-                            w.obj[lay, o],
-                            p,
-                            d_old,
-                            look,
-                            state,
-                            cam_cos,
-                            reach2,
-                            best_pick,
-                            candidate,
-                            best_seen,
-                            seen,
-                            best_look,
-                            looked,
-                        )
+                        for o in range(first, w.obj_start[lay, x * n_bins + y1 + 1]):
+                            best, ids = _func_consider_object(
+                                w, t, i, step, lay, o, p, d_old, look, state, target, limits,
+                                best, ids,
+                            )  # fmt: skip
+                else:
+                    # The objects of the robot's candidate cell, in ascending order.
+                    cx, cy = _func_bin(p, w.fp[FP_CAND_INV], CAND_CELLS)
+                    side = w.fp[FP_SIDE]
+                    inside = (p[0] >= 0.0) & (p[0] <= side) & (p[1] >= 0.0) & (p[1] <= side)
+                    for k in range((w.n_obj[lay] + 31) // 32):
+                        bits = _func_candidates(w, lay, cx, cy, inside, k)
+                        while bits != 0:
+                            low = bits & (~bits + ti.u32(1))
+                            o = 32 * k + 31 - ti.cast(ti.math.clz(low), ti.i32)
+                            bits = bits ^ low
+                            best, ids = _func_consider_object(
+                                w, t, i, step, lay, o, p, d_old, look, state, target, limits,
+                                best, ids,
+                            )  # fmt: skip
+        candidate, seen, looked = ids[0], ids[1], ids[2]
         if candidate >= 0:
             ti.atomic_min(w.claim[t, candidate], w.rid[t, i])
         elif seen >= 0:

@@ -25,7 +25,7 @@ from .cells import (
     _func_count_trial,
     _func_scatter,
 )
-from .codes import IP_ROBOT_BINS, N_FP, N_IP
+from .codes import CAND_CELLS, IP_ROBOT_BINS, N_FP, N_IP
 from .controller import FieldSpec
 from .detection import VIEW_KEYS
 from .physics import NO_CLAIM, _func_act, _func_resolve
@@ -197,6 +197,11 @@ class World:
         self.robot_rank = ti.field(i32, (T, N) if self.spatial else (1, 1))  # place in cell
         # The 2 x 2 cells a robot senses: two runs of the snapshot (physics._func_scatter).
         self.robot_block = ti.field(ti.types.vector(5, i32), (T, N) if self.spatial else (1, 1))
+        # Grid worlds: per layout and candidate cell, bit o % 32 of word o // 32 is set
+        # where object o may lie within a robot's reach from somewhere in the cell.
+        words = -(-objects // 32) if not self.spatial else 1
+        cand_cells = CAND_CELLS if not self.spatial else 1
+        self.obj_cand = ti.field(ti.u32, (L, cand_cells, cand_cells, words))
         self.obj = ti.field(vec2, (L, objects))  # m
         self.n_obj = ti.field(i32, L)
 

@@ -13,6 +13,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import kernels
 from ..config.sim import SimConfig
 from ..core.errors import ConfigError
 from ..kernels import SpatialCapacity
@@ -55,6 +56,24 @@ def layout_grids(layout: Layout, cell_m: float, radius_m: float):
         clr = clearance_grid(layout, cell_m)
         _GRID_CACHE[key] = (clr, *home_grids(layout, clr, cell_m, radius_m))
     return _GRID_CACHE[key]
+
+
+def object_candidates(layout: Layout, reach_m: float, words: int) -> np.ndarray:
+    """(CAND_CELLS, CAND_CELLS, words) uint32: per candidate cell of a grid world (side /
+    CAND_CELLS a side), the bit set of the layout's objects (object o: bit o % 32 of word
+    o // 32) that lie within `reach_m` (m) of some point of the cell, with a millimetre
+    to spare for rounding: every object a robot in the cell may pick up or see."""
+    n = kernels.codes.CAND_CELLS
+    h = layout.side_m / n
+    centres = (np.arange(n) + 0.5) * h
+    objects = np.asarray(layout.objects, dtype=np.float64).reshape(-1, 2)
+    limit = reach_m + h * math.sqrt(0.5) + 1e-3
+    dx = centres[:, None] - objects[None, :, 0]  # (n, O)
+    dy = centres[:, None] - objects[None, :, 1]
+    near = dx[:, None, :] ** 2 + dy[None, :, :] ** 2 < limit * limit  # (n, n, O)
+    bits = np.zeros((n, n, 32 * words), dtype=bool)
+    bits[..., : len(objects)] = near
+    return np.packbits(bits, axis=-1, bitorder="little").view("<u4").astype(np.uint32)
 
 
 def _free(layout: Layout, pts: np.ndarray, radius: float) -> np.ndarray:

@@ -23,7 +23,7 @@ from ..world.grids import HOME_DIRECT, HOME_STEPS
 from ..world.layouts import Layout
 from .batch import Batch, get_world, pow2
 from .features import active_features
-from .scene import CLEAR_CAP_M, Scene, build_scene
+from .scene import CLEAR_CAP_M, Scene, build_scene, object_candidates
 from .tables import object_table, robot_table, trace_table, trial_table
 
 codes = kernels.codes
@@ -146,6 +146,7 @@ def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, control
     fp[codes.FP_INV_CELL] = 1.0 / config.grid_cell_m
     fp[codes.FP_CRW_AHEAD] = config.crw.p_ahead
     fp[codes.FP_SIDE] = layout.side_m
+    fp[codes.FP_CAND_INV] = codes.CAND_CELLS / layout.side_m
     ip = np.zeros(codes.N_IP, dtype=np.int32)
     ip[codes.IP_CRW_EVERY] = steps(config.crw.interval_s, dt)
     ip[codes.IP_AVOID_HOLD] = int(round(r.avoid_hold_s / dt))
@@ -222,6 +223,11 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
         for k, c in enumerate(scene.clr):
             clr[k, : c.shape[0], : c.shape[1]] = c
         world.write("clr", clr)
+        cand = np.zeros(world.obj_cand.shape, dtype=np.uint32)
+        reach = max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m)
+        for k, layout in enumerate(layouts):
+            cand[k] = object_candidates(layout, reach, cand.shape[-1])
+        world.write("obj_cand", cand)
     else:
         rect = np.zeros(world.rect.shape + (4,), dtype=np.float32)
         for k, layout in enumerate(layouts):
