@@ -213,6 +213,26 @@ def _func_track(w: ti.template(), t, i, step, lay, p, look, nearest):
 
 
 VIEW_KEYS = 4  # viewpoint outcomes a robot remembers for the sightings counters
+VIEW_MEMO_OBJECTS = 31  # objects whose in-view bit `view_memo` keeps (bits 0-30)
+VIEW_MEMO_VALID = -(1 << 31)  # `view_memo` bit 31 (as i32): the set is complete for its step
+
+
+@ti.func
+def _func_in_view_before(w: ti.template(), t, i, lay, o, q, memo):
+    """1 if object o (at q) was in view of robot i from its pose and look of a step
+    earlier (`pos_prev`, `look_prev`), else 0. Recalled from `memo` (the robot's
+    `view_memo` at the step's start) where that holds the answer: the scan of that step
+    tested every untaken object in reach, objects do not move, and an object untaken now
+    was untaken then; where the line of sight depends on static obstacles only."""
+    known = 0
+    if ti.static(w.static_sight):
+        known = 1 if (memo & VIEW_MEMO_VALID) != 0 and o < VIEW_MEMO_OBJECTS else 0
+    seen = 0
+    if known == 1:
+        seen = (memo >> o) & 1
+    else:
+        seen = _func_in_view(w, t, lay, w.pos_prev[t, i], w.look_prev[t, i], q)
+    return seen
 
 
 @ti.func
@@ -239,7 +259,7 @@ def _func_new_viewpoint(w: ti.template(), t, i, p, q):
 
 
 @ti.func
-def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look):
+def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look, memo):
     """The sightings counters of searching robot i (at p, looking along `look`) for the
     untaken object o (at q) in reach. `views` +1 when the object comes into view (in view
     now, not from the pose and look of a step earlier: `pos_prev`, `look_prev`);
@@ -249,12 +269,13 @@ def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look):
     (`_func_new_viewpoint`); `turn_draws` +1 for a draw on
     a step whose look differs from the step before's (a turn). One thread owns a robot:
     plain increments. Returns (in view now, in view from a step earlier; -1 where not
-    looked at: not in view now), for `_func_recognised`."""
+    looked at: not in view now), for `_func_recognised`. memo: the robot's `view_memo`
+    at the step's start (`_func_in_view_before`)."""
     vis_now = _func_in_view(w, t, lay, p, look, q)
     vis_prev = -1
     if vis_now == 1:
         prev = w.look_prev[t, i]
-        vis_prev = _func_in_view(w, t, lay, w.pos_prev[t, i], prev, q)
+        vis_prev = _func_in_view_before(w, t, i, lay, o, q, memo)
         entered = 1 - vis_prev
         w.views[t, i] = w.views[t, i] + entered
         mode = w.ip[IP_DETECTION]

@@ -98,6 +98,38 @@ def _func_trace_static(w: ti.template(), lay, origin, direction, max_dist):
 
 
 @ti.func
+def _func_trace_three(w: ti.template(), lay, o_l, o_f, o_r, d_l, d_f, d_r, max_dist):
+    """`_func_trace_static` of three rays at once (a robot's left, front and right
+    proximity rays): a vector of their distances (m). Grid worlds march the three in one
+    loop, each ray with the very steps it takes alone, so the independent chains of
+    loads overlap."""
+    out = ti.Vector([max_dist, max_dist, max_dist])
+    if ti.static(w.spatial):
+        out[0] = _func_trace_rects(w, lay, o_l, d_l, max_dist)
+        out[1] = _func_trace_rects(w, lay, o_f, d_f, max_dist)
+        out[2] = _func_trace_rects(w, lay, o_r, d_r, max_dist)
+    else:
+        t = ti.Vector([0.0, 0.0, 0.0])
+        live = ti.Vector([1, 1, 1])
+        for _ in range(32):
+            for r in ti.static(range(3)):
+                origin = o_l if r == 0 else (o_f if r == 1 else o_r)
+                direction = d_l if r == 0 else (d_f if r == 1 else d_r)
+                if live[r] == 1:
+                    c = _func_clearance(w, lay, origin + t[r] * direction)
+                    if c < 1e-3:
+                        live[r] = 0
+                    else:
+                        t[r] = t[r] + c
+                        if t[r] >= max_dist:
+                            live[r] = 0
+            if live[0] + live[1] + live[2] == 0:
+                break
+        out = ti.min(t, max_dist)
+    return out
+
+
+@ti.func
 def _func_trace_rects(w: ti.template(), lay, origin, direction, max_dist):
     # Slab tests; a zero direction component becomes a tiny one (same side, same result).
     inv = ti.Vector([0.0, 0.0])

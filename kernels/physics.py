@@ -52,6 +52,8 @@ from .codes import (
     SEARCHING,
 )
 from .detection import (
+    VIEW_MEMO_OBJECTS,
+    VIEW_MEMO_VALID,
     _func_count_search,
     _func_count_sighting,
     _func_in_region,
@@ -158,7 +160,7 @@ def _func_avoid_turn(w: ti.template(), t, i, step, rd):
 
 @ti.func
 def _func_consider_object(
-    w: ti.template(), t, i, step, lay, o, p, d_old, look, state, target, limits, best, ids
+    w: ti.template(), t, i, step, lay, o, p, d_old, look, state, target, limits, best, ids, memo
 ):
     """Object o as a pickup candidate (nearest within reach) or a camera sighting
     (nearest in the field of view); ties go to the lower index, whatever the scan order.
@@ -166,14 +168,17 @@ def _func_consider_object(
     larger of the squared pickup and camera ranges in m^2). best (m^2) and ids, each
     (pick, seen, look): the nearest so far and its object (-1: none). Only a recognised
     object counts (`_func_recognised`). Dwell detection also keeps the nearest untaken
-    object where the robot looks (`look`)."""
+    object where the robot looks (`look`). memo: (the robot's `view_memo` at the step's
+    start, the one this scan writes); returns (best, ids, memo)."""
     q = w.obj[lay, o]
     dv = q - p
     d2 = dv.dot(dv)
     if d2 < limits[1]:
         vis_now, vis_prev = -1, -1
         if state == SEARCHING and w.taken_by[t, o] < 0:
-            vis_now, vis_prev = _func_count_sighting(w, t, i, step, lay, o, q, p, look)
+            vis_now, vis_prev = _func_count_sighting(w, t, i, step, lay, o, q, p, look, memo[0])
+            if vis_now == 1 and o < VIEW_MEMO_OBJECTS:
+                memo[1] = memo[1] | (1 << o)
         pick = (d2 < best[0]) | ((d2 == best[0]) & (o < ids[0]))
         view = (state == SEARCHING) & ((d2 < best[1]) | ((d2 == best[1]) & (o < ids[1])))
         if (pick | view) & (w.taken_by[t, o] < 0):
@@ -190,7 +195,7 @@ def _func_consider_object(
                 if _func_in_region(w, p, look, q) > 0:
                     best[2] = d2
                     ids[2] = o
-    return best, ids
+    return best, ids, memo
 
 
 @ti.func
@@ -260,6 +265,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     look = _func_look(state, d_old)
     looked = -1
     candidate = -1
+    memo_out = 0  # `view_memo` for the next step: none unless a searching robot scans
     if state != HOMING:
         pick2 = w.fp[FP_PICKUP_DIST] * w.fp[FP_PICKUP_DIST]
         cam_range = w.fp[FP_CAMERA_RANGE]
@@ -271,6 +277,9 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         ids = ti.Vector([-1, -1, -1])
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
+                # What is in view this step, for the next (`_func_in_view_before`): a
+                # complete set where the robot searches (its look is its heading).
+                memo = ti.Vector([w.view_memo[t, i], VIEW_MEMO_VALID if state == SEARCHING else 0])
                 if ti.static(w.spatial):
                     # Objects are numbered in bin order: one run of memory per column of
                     # bins under the box that holds the pickup disc and the view.
@@ -282,9 +291,9 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                     for x in range(x0, x1 + 1):
                         first = w.obj_start[lay, x * n_bins + y0]
                         for o in range(first, w.obj_start[lay, x * n_bins + y1 + 1]):
-                            best, ids = _func_consider_object(
+                            best, ids, memo = _func_consider_object(
                                 w, t, i, step, lay, o, p, d_old, look, state, target, limits,
-                                best, ids,
+                                best, ids, memo,
                             )  # fmt: skip
                 else:
                     # The objects of the robot's candidate cell, in ascending order.
@@ -297,10 +306,11 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                             low = bits & (~bits + ti.u32(1))
                             o = 32 * k + 31 - ti.cast(ti.math.clz(low), ti.i32)
                             bits = bits ^ low
-                            best, ids = _func_consider_object(
+                            best, ids, memo = _func_consider_object(
                                 w, t, i, step, lay, o, p, d_old, look, state, target, limits,
-                                best, ids,
+                                best, ids, memo,
                             )  # fmt: skip
+                memo_out = memo[1]
         candidate, seen, looked = ids[0], ids[1], ids[2]
         if candidate >= 0:
             ti.atomic_min(w.claim[t, candidate], w.rid[t, i])
@@ -314,6 +324,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
     w.candidate[t, i] = candidate
     w.state[t, i] = state
     w.look_prev[t, i] = look
+    w.view_memo[t, i] = memo_out
     if w.ip[IP_DETECTION] == DETECT_PER_SIGHTING:
         w.sight[t, i] = look
     elif w.ip[IP_DETECTION] == DETECT_DWELL:

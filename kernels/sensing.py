@@ -26,7 +26,7 @@ from .codes import (
     IP_COLLISION_SENSE,
     IP_ENCOUNTERS_ON,
 )
-from .geometry import _func_clearance, _func_ray_circle, _func_rays, _func_trace_static
+from .geometry import _func_clearance, _func_ray_circle, _func_rays, _func_trace_three
 
 
 @ti.func
@@ -89,9 +89,7 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
     static_gap = _func_clearance(w, lay, p) - radius
     if not ti.static(ablate & ABLATE_RAYS) and static_gap < srange:
         o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
-        rd[0] = _func_trace_static(w, lay, o_l, d_l, srange)
-        rd[1] = _func_trace_static(w, lay, o_f, d_f, srange)
-        rd[2] = _func_trace_static(w, lay, o_r, d_r, srange)
+        rd = _func_trace_three(w, lay, o_l, o_f, o_r, d_l, d_f, d_r, srange)
     for feature in ti.static(w.features):
         rd, feature_gap = feature.sense(w, t, i, p, d_f, rd)
         static_gap = ti.min(static_gap, feature_gap)

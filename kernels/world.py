@@ -28,6 +28,7 @@ from .cells import (
 from .codes import CAND_CELLS, IP_ROBOT_BINS, N_FP, N_IP
 from .controller import FieldSpec
 from .detection import VIEW_KEYS
+from .feature import _func_clear
 from .physics import NO_CLAIM, _func_act, _func_resolve
 from .sensing import _func_sense, _func_sense_cells, _func_sense_trial
 from .transfer import FieldCopier
@@ -97,6 +98,9 @@ ROBOT_FIELDS = (
     FieldSpec("turn_draws", "i32"),  # of them, on a step whose look changed (a turn)
     FieldSpec("recognitions", "i32"),  # objects recognised (approached or taken)
     FieldSpec("view_keys", "i32", extra=(VIEW_KEYS,)),  # per_viewpoint: the last new pairs
+    # Bits 0-30: the objects 0-30 in view at the last step's scan (detection.VIEW_MEMO_*),
+    # bit 31: the set is complete (the robot searched and scanned).
+    FieldSpec("view_memo", "i32"),
 )
 # The robot state the detection models and the collision stop add (bench.py reports
 # their bytes per robot).
@@ -169,6 +173,9 @@ class World:
         self.n_trial_slots, self.n_layout_slots = T, L
         self.nav_shape = (L, sp.nav, sp.nav) if self.spatial else (L, G, G)
         self.features = tuple(feature for feature, _ in features)
+        # Whether the camera's line of sight depends on static obstacles only (no feature
+        # moves anything that blocks it): then what was in view a step ago can be recalled.
+        self.static_sight = all(feature.line_clear is _func_clear for feature in self.features)
         feature_specs = tuple(
             spec for feature, cap in features for spec in feature.allocate(self, cap)
         )
