@@ -5,6 +5,7 @@ from .backend import ARCHES, ArchUnavailable, current_arch, init
 from .feature import KernelFeature
 from .nests import NESTS
 from .traffic import TRAFFIC, TrafficCapacity
+from .work import WORK_NAMES
 from .world import DETECTION_STATE, SpatialCapacity, World
 
 __all__ = [
@@ -16,6 +17,7 @@ __all__ = [
     "SpatialCapacity",
     "TRAFFIC",
     "TrafficCapacity",
+    "WORK_NAMES",
     "World",
     "codes",
     "current_arch",

@@ -31,10 +31,11 @@ from .codes import (
 )
 from .geometry import _func_trace_static
 from .rng import _func_pcg, _func_uniform
+from .work import WORK_DRAWS, WORK_LOS_STEPS, WORK_LOS_TRACES, _func_work
 
 
 @ti.func
-def _func_line_of_sight(w: ti.template(), t, lay, p, q):
+def _func_line_of_sight(w: ti.template(), t, i, lay, p, q):
     """True when no static obstacle (always, between two points of an arena without
     buildings: the walls bound a convex square) and no feature (a car) blocks the
     segment p -> q."""
@@ -43,7 +44,10 @@ def _func_line_of_sight(w: ti.template(), t, lay, p, q):
         dv = q - p
         dist = dv.norm()
         if dist > 1e-6:
-            free = 1 if _func_trace_static(w, lay, p, dv / dist, dist) >= dist - 1e-3 else 0
+            reach, steps = _func_trace_static(w, lay, p, dv / dist, dist)
+            free = 1 if reach >= dist - 1e-3 else 0
+            _func_work(w, t, i, WORK_LOS_TRACES, 1)
+            _func_work(w, t, i, WORK_LOS_STEPS, steps)
     for feature in ti.static(w.features):
         if free == 1:
             free = feature.line_clear(w, t, p, q)
@@ -84,13 +88,13 @@ def _func_in_region(w: ti.template(), p, look, q):
 
 
 @ti.func
-def _func_in_view(w: ti.template(), t, lay, p, look, q):
+def _func_in_view(w: ti.template(), t, i, lay, p, look, q):
     """1 if an object at q is in view of a robot at p looking along `look`: in its pickup
     disc, or in its camera's sector with a clear line of sight."""
     region = _func_in_region(w, p, look, q)
     seen = 1 if region == 1 else 0
     if region == 2:
-        seen = _func_line_of_sight(w, t, lay, p, q)
+        seen = _func_line_of_sight(w, t, i, lay, p, q)
     return seen
 
 
@@ -99,6 +103,7 @@ def _func_sighting_draw(w: ti.template(), t, i, step, q):
     """The uniform draw of robot i's sighting, at `step`, of the object at q. Keyed on
     the object's position, not its index, so that grid and spatial worlds (which number
     objects differently) draw alike."""
+    _func_work(w, t, i, WORK_DRAWS, 1)
     key = _func_pcg(ti.bit_cast(q[0], ti.u32) ^ _func_pcg(ti.bit_cast(q[1], ti.u32)))
     return _func_uniform(w.tseed[t], w.rid[t, i], step, _func_pcg(key ^ ti.u32(S_SIGHTING)))
 
@@ -119,6 +124,7 @@ def _func_viewpoint_draw(w: ti.template(), t, i, cell, q):
     object at q from the viewpoint `cell` (`_func_view_cell`): keyed on (trial seed,
     robot, object position, cell), not on the step or the heading. A shared outcome
     (IP_VIEW_SHARED) leaves the robot out of the key."""
+    _func_work(w, t, i, WORK_DRAWS, 1)
     key = _func_pcg(ti.bit_cast(q[0], ti.u32) ^ _func_pcg(ti.bit_cast(q[1], ti.u32)))
     robot = w.rid[t, i] if w.ip[IP_VIEW_SHARED] == 0 else -1
     return _func_uniform(w.tseed[t], robot, cell, _func_pcg(key ^ ti.u32(S_VIEWPOINT)))
@@ -156,7 +162,7 @@ def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look, v
                 region = _func_in_region(w, p, look, q)
                 if region > 0:
                     if _func_viewpoint_draw(w, t, i, _func_view_cell(w, p), q) < chance:
-                        if region == 1 or _func_line_of_sight(w, t, lay, p, q) == 1:
+                        if region == 1 or _func_line_of_sight(w, t, i, lay, p, q) == 1:
                             known = 1
             elif vis_now == 1:
                 if _func_viewpoint_draw(w, t, i, _func_view_cell(w, p), q) < chance:
@@ -164,6 +170,7 @@ def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look, v
     elif mode == DETECT_PER_SECOND:
         chance = w.fp[FP_RECOGNISE]
         if chance < 1.0 and o != target:
+            _func_work(w, t, i, WORK_DRAWS, 1)
             if _func_uniform(w.tseed[t], w.rid[t, i], step, S_RECOGNISE + o) >= chance:
                 known = 0
     elif o != target:
@@ -177,11 +184,11 @@ def _func_recognised(w: ti.template(), t, i, step, lay, o, q, target, p, look, v
                 if region > 0 and _func_sighting_draw(w, t, i, step, q) < chance:
                     now = vis_now
                     if now < 0:
-                        now = 1 if region == 1 else _func_line_of_sight(w, t, lay, p, q)
+                        now = 1 if region == 1 else _func_line_of_sight(w, t, i, lay, p, q)
                     if now == 1:
                         before = vis_prev
                         if before < 0:
-                            before = _func_in_view(w, t, lay, w.pos_prev[t, i], w.sight[t, i], q)
+                            before = _func_in_view(w, t, i, lay, w.pos_prev[t, i], w.sight[t, i], q)
                         if before == 0:
                             known = 1
         elif chance < 1.0 or w.ip[IP_DWELL_STEPS] > 0:
@@ -203,11 +210,11 @@ def _func_track(w: ti.template(), t, i, step, lay, p, look, nearest):
     keep = 0
     if tracked >= 0:
         if w.taken_by[t, tracked] < 0:
-            keep = _func_in_view(w, t, lay, p, look, w.obj[lay, tracked])
+            keep = _func_in_view(w, t, i, lay, p, look, w.obj[lay, tracked])
     if keep == 0:
         new = -1
         if nearest >= 0:
-            if _func_in_view(w, t, lay, p, look, w.obj[lay, nearest]) == 1:
+            if _func_in_view(w, t, i, lay, p, look, w.obj[lay, nearest]) == 1:
                 new = nearest
         w.sight[t, i] = ti.Vector([ti.cast(new + 1, ti.f32), ti.cast(step, ti.f32)])
 
@@ -231,7 +238,7 @@ def _func_in_view_before(w: ti.template(), t, i, lay, o, q, memo):
     if known == 1:
         seen = (memo >> o) & 1
     else:
-        seen = _func_in_view(w, t, lay, w.pos_prev[t, i], w.look_prev[t, i], q)
+        seen = _func_in_view(w, t, i, lay, w.pos_prev[t, i], w.look_prev[t, i], q)
     return seen
 
 
@@ -271,7 +278,7 @@ def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look, memo)
     plain increments. Returns (in view now, in view from a step earlier; -1 where not
     looked at: not in view now), for `_func_recognised`. memo: the robot's `view_memo`
     at the step's start (`_func_in_view_before`)."""
-    vis_now = _func_in_view(w, t, lay, p, look, q)
+    vis_now = _func_in_view(w, t, i, lay, p, look, q)
     vis_prev = -1
     if vis_now == 1:
         prev = w.look_prev[t, i]

@@ -79,22 +79,26 @@ def _func_trace_static(w: ti.template(), lay, origin, direction, max_dist):
     Grid worlds: sphere tracing on the clearance grid (stops early by at most the
     grid's conservative margin). Spatial worlds: exact, against the walls and the
     rectangles of the origin's bin, which lists every building within FP_CLEAR_CAP
-    of it (so max_dist must not exceed that cap).
+    of it (so max_dist must not exceed that cap). Returns (distance, steps: the sphere
+    trace's clearance loads, 1 in spatial worlds) for the work counters.
     """
     result = 0.0
+    steps = 1
     if ti.static(w.spatial):
         result = _func_trace_rects(w, lay, origin, direction, max_dist)
     else:
         t = 0.0
+        steps = 0
         for _ in range(32):
             c = _func_clearance(w, lay, origin + t * direction)
+            steps += 1
             if c < 1e-3:
                 break
             t += c
             if t >= max_dist:
                 break
         result = ti.min(t, max_dist)
-    return result
+    return result, steps
 
 
 @ti.func
@@ -102,8 +106,9 @@ def _func_trace_three(w: ti.template(), lay, o_l, o_f, o_r, d_l, d_f, d_r, max_d
     """`_func_trace_static` of three rays at once (a robot's left, front and right
     proximity rays): a vector of their distances (m). Grid worlds march the three in one
     loop, each ray with the very steps it takes alone, so the independent chains of
-    loads overlap."""
+    loads overlap. Returns (distances, steps of all three) as `_func_trace_static`."""
     out = ti.Vector([max_dist, max_dist, max_dist])
+    steps = 3
     if ti.static(w.spatial):
         out[0] = _func_trace_rects(w, lay, o_l, d_l, max_dist)
         out[1] = _func_trace_rects(w, lay, o_f, d_f, max_dist)
@@ -111,12 +116,14 @@ def _func_trace_three(w: ti.template(), lay, o_l, o_f, o_r, d_l, d_f, d_r, max_d
     else:
         t = ti.Vector([0.0, 0.0, 0.0])
         live = ti.Vector([1, 1, 1])
+        steps = 0
         for _ in range(32):
             for r in ti.static(range(3)):
                 origin = o_l if r == 0 else (o_f if r == 1 else o_r)
                 direction = d_l if r == 0 else (d_f if r == 1 else d_r)
                 if live[r] == 1:
                     c = _func_clearance(w, lay, origin + t[r] * direction)
+                    steps += 1
                     if c < 1e-3:
                         live[r] = 0
                     else:
@@ -126,7 +133,7 @@ def _func_trace_three(w: ti.template(), lay, o_l, o_f, o_r, d_l, d_f, d_r, max_d
             if live[0] + live[1] + live[2] == 0:
                 break
         out = ti.min(t, max_dist)
-    return out
+    return out, steps
 
 
 @ti.func

@@ -73,6 +73,7 @@ from .geometry import (
 )
 from .rng import _func_uniform
 from .steering import _func_steer
+from .work import WORK_IN_REACH, WORK_OBJECT_VISITS, WORK_SCANS, _func_work
 
 NO_CLAIM = 2**30
 STUCK_TURNS = 3
@@ -173,7 +174,9 @@ def _func_consider_object(
     q = w.obj[lay, o]
     dv = q - p
     d2 = dv.dot(dv)
+    _func_work(w, t, i, WORK_OBJECT_VISITS, 1)
     if d2 < limits[1]:
+        _func_work(w, t, i, WORK_IN_REACH, 1)
         vis_now, vis_prev = -1, -1
         if state == SEARCHING and w.taken_by[t, o] < 0:
             vis_now, vis_prev = _func_count_sighting(w, t, i, step, lay, o, q, p, look, memo[0])
@@ -277,6 +280,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         ids = ti.Vector([-1, -1, -1])
         if ti.static(not ablate & ABLATE_OBJECTS):
             if w.n_left[t] > 0:
+                _func_work(w, t, i, WORK_SCANS, 1)
                 # What is in view this step, for the next (`_func_in_view_before`): a
                 # complete set where the robot searches (its look is its heading).
                 memo = ti.Vector([w.view_memo[t, i], VIEW_MEMO_VALID if state == SEARCHING else 0])
@@ -315,7 +319,7 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
         if candidate >= 0:
             ti.atomic_min(w.claim[t, candidate], w.rid[t, i])
         elif seen >= 0:
-            if _func_line_of_sight(w, t, lay, p, w.obj[lay, seen]) == 1:
+            if _func_line_of_sight(w, t, i, lay, p, w.obj[lay, seen]) == 1:
                 state = APPROACHING
                 w.target[t, i] = seen
                 w.recognitions[t, i] = w.recognitions[t, i] + 1

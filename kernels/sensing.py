@@ -27,6 +27,7 @@ from .codes import (
     IP_ENCOUNTERS_ON,
 )
 from .geometry import _func_clearance, _func_ray_circle, _func_rays, _func_trace_three
+from .work import WORK_NEAR_PAIRS, WORK_PAIR_TESTS, WORK_RAY_STEPS, WORK_RAY_TRACES, _func_work
 
 
 @ti.func
@@ -89,7 +90,9 @@ def _func_sense_begin(w: ti.template(), t, i, ablate: ti.template()):
     static_gap = _func_clearance(w, lay, p) - radius
     if not ti.static(ablate & ABLATE_RAYS) and static_gap < srange:
         o_l, o_f, o_r, d_l, d_r = _func_rays(w, p, d_f)
-        rd = _func_trace_three(w, lay, o_l, o_f, o_r, d_l, d_f, d_r, srange)
+        rd, steps = _func_trace_three(w, lay, o_l, o_f, o_r, d_l, d_f, d_r, srange)
+        _func_work(w, t, i, WORK_RAY_TRACES, 3)
+        _func_work(w, t, i, WORK_RAY_STEPS, steps)
     for feature in ti.static(w.features):
         rd, feature_gap = feature.sense(w, t, i, p, d_f, rd)
         static_gap = ti.min(static_gap, feature_gap)
@@ -128,7 +131,9 @@ def _func_sense(w: ti.template(), t, i, step, n, ctrl: ti.template(), ablate: ti
         q = w.pos[t, j]
         dv = q - p
         d2 = dv.dot(dv)
+        _func_work(w, t, i, WORK_PAIR_TESTS, 1)
         if d2 < reach2 and j != i:
+            _func_work(w, t, i, WORK_NEAR_PAIRS, 1)
             rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.pos_prev[t, j], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
@@ -154,6 +159,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
     # load early, where computing them here would leave the branch waiting.
     block = w.robot_block[t, i]
     f0, c0, f1_c0, me, others = block[0], block[1], block[2], block[3], block[4]
+    _func_work(w, t, i, WORK_PAIR_TESTS, others)
     for k in range(others):
         u = k + 1 if k >= me else k
         s = f0 + u if u < c0 else f1_c0 + u
@@ -161,6 +167,7 @@ def _func_sense_cells(w: ti.template(), t, i, step, ctrl: ti.template()):
         dv = q - p
         d2 = dv.dot(dv)
         if d2 < reach2:
+            _func_work(w, t, i, WORK_NEAR_PAIRS, 1)
             rd, g, onset = _func_sense_near(w, t, i, step, p, d_f, q, w.snap_prev[t, s], d2, rd)
             gap = ti.min(gap, g)
             if onset == 1:
@@ -185,11 +192,13 @@ def _func_sense_trial(w: ti.template(), t, step, n, ctrl: ti.template(), ablate:
     reach2 = _func_pair_reach2(w)
     for a in range(0 if ti.static(ablate & ABLATE_PAIRS) else n):
         p = w.pos[t, a]
+        _func_work(w, t, a, WORK_PAIR_TESTS, n - 1 - a)
         for b in range(a + 1, n):
             q = w.pos[t, b]
             dv = q - p
             d2 = dv.dot(dv)
             if d2 < reach2:
+                _func_work(w, t, a, WORK_NEAR_PAIRS, 1)
                 _func_sense_pair_into(w, t, a, b, step, p, q, d2, ctrl)
                 _func_sense_pair_into(w, t, b, a, step, q, p, d2, ctrl)
     for i in range(n):

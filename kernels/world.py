@@ -32,6 +32,7 @@ from .feature import _func_clear
 from .physics import NO_CLAIM, _func_act, _func_resolve
 from .sensing import _func_sense, _func_sense_cells, _func_sense_trial
 from .transfer import FieldCopier
+from .work import N_WORK
 
 # Taichi's CPU backend hands a parallel loop to its threads in tasks of 512 to 1024
 # consecutive indices (block_dim is adaptive, whatever `ti.loop_config` asks), so a
@@ -141,14 +142,19 @@ class World:
         fields: the controller's own fields (`FieldSpec`s), beside `ROBOT_FIELDS`.
         features: the world's features, ``(KernelFeature, capacity)`` pairs in the order
             the step calls their hooks (kernels/feature.py).
+        counting: a counting build: the field `work` (T, N, N_WORK) counts the step's
+            costly pieces per robot (kernels/work.py); False compiles the counting out.
     """
 
     def __init__(
-        self, trials, robots, objects, layouts, grid, spatial=None, fields=(), features=()
-    ):
+        self, trials, robots, objects, layouts, grid, spatial=None, fields=(), features=(),
+        counting=False,
+    ):  # fmt: skip
         self.capacity = (
-            trials, robots, objects, layouts, grid, spatial, tuple(fields), tuple(features)
+            trials, robots, objects, layouts, grid, spatial, tuple(fields), tuple(features),
+            counting,
         )  # fmt: skip
+        self.counting = bool(counting)
         self.robots_outer = current_arch() == "cpu"
         T, N, L, G = trials, robots, layouts, grid  # noqa: N806
         self.spatial = spatial is not None
@@ -215,7 +221,8 @@ class World:
         self.layout_of = ti.field(i32, T)
         self.tseed = ti.field(ti.u32, T)
         self.n_left = ti.field(i32, T)  # objects not yet taken
-        self.field_specs = ROBOT_FIELDS + OBJECT_FIELDS + feature_specs + tuple(fields)
+        work = (FieldSpec("work", "i32", extra=(N_WORK,)),) if self.counting else ()
+        self.field_specs = ROBOT_FIELDS + OBJECT_FIELDS + feature_specs + tuple(fields) + work
         dtypes = {"f32": f32, "i32": i32, "vec2": vec2}
         for spec in self.field_specs:
             if hasattr(self, spec.name):

@@ -62,7 +62,7 @@ def _cells(capacity: tuple) -> int:
 
 
 def _covers(have: tuple, want: tuple, need: tuple) -> bool:
-    if have[6] != want[6]:  # the controller's fields
+    if have[6] != want[6] or have[8:] != want[8:]:  # the controller's fields; counting
         return False
     if not (_covers_spatial(have[5], want[5]) and _covers_features(have[7], want[7])):
         return False

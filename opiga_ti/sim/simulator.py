@@ -307,12 +307,14 @@ def prepare(
     layouts: list[Layout] | None = None,
     layout_index: np.ndarray | None = None,
     learning_time_s: np.ndarray | None = None,
+    count_work: bool = False,
 ):
     """Build (or reuse) the world for a run and write its step-0 state.
 
     `layouts` replaces the generated ones; `layout_index` (n_trials,) says which
     layout each trial uses (default: the only one, or one per trial).
     `learning_time_s` (n_trials,) sets OPI-GA's generation duration per trial.
+    `count_work` runs a counting build (kernels/work.py).
 
     Returns:
         (batch, controller): the Batch (with `.world` and `.layouts`) and the started controller.
@@ -358,6 +360,7 @@ def prepare(
         scene.spatial_capacity(),
         controller.fields(),
         tuple((feature.kernel, feature.capacity()) for feature in features),
+        count_work,
     )
     need = (config.n_trials, config.n_robots, n_objects, len(layouts), scene.grid_n)
     world = get_world(capacity, need)
@@ -483,6 +486,7 @@ def simulate(
     layouts: list[Layout] | None = None,
     layout_index: np.ndarray | None = None,
     learning_time_s: np.ndarray | None = None,
+    count_work: bool = False,
 ) -> SimResult:
     """Run `config.n_trials` trials of one configuration, batched in one world.
 
@@ -508,6 +512,9 @@ def simulate(
             `config.learning_time`).
         ablate: benchmark only: `kernels.codes.ABLATE_*` bits that skip physics phases
             (results are then not the model's).
+        count_work: benchmark only: a counting build, whose `timing["work"]` gives
+            {counter: total over all robots} (kernels/work.py `WORK_NAMES`); the same
+            results, compiled separately.
     Returns:
         A `SimResult`: its tables (trials, robots, generations, trace, objects, cars),
         the controllers' end state, the layouts and the timing.
@@ -523,7 +530,12 @@ def simulate(
         layouts=layouts,
         layout_index=layout_index,
         learning_time_s=learning_time_s,
+        count_work=count_work,
     )
     schedule = resolve_schedule(config, arch)
     frames, timing = _run_loop(batch, controller, schedule, progress, ablate)
-    return _result(batch, controller, schedule, frames, timing)
+    result = _result(batch, controller, schedule, frames, timing)
+    if count_work:
+        totals = batch.get("work").reshape(-1, len(kernels.WORK_NAMES)).sum(axis=0)
+        result.timing["work"] = dict(zip(kernels.WORK_NAMES, totals.tolist(), strict=True))
+    return result

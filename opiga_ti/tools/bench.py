@@ -19,9 +19,13 @@ Cases (all on one machine, one run, so ratios compare):
   and each Urban scaling case again with `--scaling-cars` cars.
 
 Each case is timed `--repeat` times after a warm-up run (which compiles; `warmup_s`);
-the median is reported. Scaling cases under 10^5 robots are timed more often (up to
-10x; `repeats` in the JSON record). After every case the frozen reference kernel
-(`bench_reference`) is timed, and the row is also given as a ratio to it
+the median is reported. Each paper-regime row also gives its work per robot-step
+(`work_per_robot_step`: proximity-ray and line-of-sight traces and their steps, object
+visits, draws, pair tests; kernels/work.py) from a counting build of its first
+`WORK_TRIALS` trials: counts that do not depend on the machine. Scaling cases under
+10^5 robots are timed more often (up to 10x; `repeats` in the JSON record). After every
+case the frozen reference kernel (`bench_reference`) is timed, and the row is also given
+as a ratio to it
 (`vs_reference`). The JSON holds `run` (machine, threads, versions, commit, steal time
 and involuntary context switches over the run), `reference` (its figures over the run)
 and `records` (one per row, each with the result hash of its timed runs).
@@ -112,6 +116,18 @@ def time_case(config: SimConfig, arch: str, repeat: int, ablate: int = 0) -> dic
         "detection_bytes": result.timing["detection_bytes"],
         "arch": arch,
     }
+
+
+WORK_TRIALS = 50  # trials of the counting run behind a paper-regime row's work counts
+
+
+def work_case(config: SimConfig, arch: str) -> dict:
+    """Work per robot-step ({counter: count}, kernels/work.py) of the first `WORK_TRIALS`
+    trials of `config`, from a counting build: deterministic, the same on any machine."""
+    config = config.replace(n_trials=min(config.n_trials, WORK_TRIALS))
+    work = simulate(config, arch=arch, count_work=True).timing["work"]
+    robot_steps = config.n_trials * config.n_robots * config.n_steps
+    return {name: count / robot_steps for name, count in work.items()}
 
 
 def scaling_repeats(n: int, repeat: int) -> int:
@@ -302,11 +318,29 @@ def _paper_rows(args, regime_of, records, row) -> None:
             config = regime_of(paper_regime(args.duration, args.trials), regime)
             rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
             rec.update(case="paper regime", regime=regime)
+            rec["work_per_robot_step"] = work_case(config.replace(algorithm=alg), args.arch)
+            rec["work_trials"] = min(config.n_trials, WORK_TRIALS)
             row(
                 rec,
                 f"{rec['case']:<24} {regime:<9} {alg:<8} "
                 f"{rec['robot_steps_per_s'] / 1e6:>14.1f} {100 * rec['python_share']:>8.1f}%",
             )
+
+
+def _work_table(records, say) -> None:
+    """The paper-regime rows' work per robot-step (counting build), one line a row."""
+    rows = [r for r in records if "work_per_robot_step" in r]
+    if not rows:
+        return
+    names = list(rows[0]["work_per_robot_step"])
+    say(
+        f"\nwork per robot-step (counting build, first {rows[0]['work_trials']} trials; "
+        "the same on any machine)"
+    )
+    say(f"{'regime':<9} {'controller':<10} " + " ".join(f"{n:>13}" for n in names))
+    for r in rows:
+        values = " ".join(f"{r['work_per_robot_step'][n]:>13.3f}" for n in names)
+        say(f"{r['regime']:<9} {r['controller']:<10} {values}")
 
 
 def _traffic_rows(args, base, row, say) -> None:
@@ -409,6 +443,7 @@ def main(argv=None) -> int:
             say(f"{text}  {rec['vs_reference']:>5.2f}x {rec['cores']:>5.2f}")
 
         _paper_rows(args, regime_of, records, row)
+        _work_table(records, say)
         if args.cars:
             _traffic_rows(args, base, row, say)
         first = args.regimes[0]

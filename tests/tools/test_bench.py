@@ -41,12 +41,21 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     assert all(r["cpu_ns_per_robot_step"] > 0 for r in scaling)
     assert all(0 < r["cores"] <= (os.cpu_count() or 1) + 0.25 for r in scaling)
     assert all(r["repeats"] == 10 for r in scaling)  # 2000 robots: 10x --repeat 1
-    assert "scaling (paper): one trial" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "scaling (paper): one trial" in printed
     # Each row carries the reference timing after it, its ratio and its result hash.
     for r in records:
         assert r["vs_reference"] == r["robot_steps_per_s"] / r["reference_robot_steps_per_s"]
         assert isinstance(r["result_hash"], str) and len(r["result_hash"]) == 16
         assert r["warmup_s"] > 0
+    # Paper-regime rows carry their work per robot-step (a counting build): every
+    # counter, and the all-pairs loop's n (n - 1) / 2 pair tests per trial-step.
+    from opiga_ti.kernels import WORK_NAMES
+
+    for r in paper_rows:
+        assert set(r["work_per_robot_step"]) == set(WORK_NAMES)
+        assert r["work_per_robot_step"]["pair_tests"] == pytest.approx((r["robots"] - 1) / 2)
+    assert "work per robot-step (counting build" in printed
     ref = written["reference"]
     assert ref["timings"] == len(records)
     assert ref["min_robot_steps_per_s"] <= ref["robot_steps_per_s"] <= ref["max_robot_steps_per_s"]
