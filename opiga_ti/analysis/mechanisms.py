@@ -108,10 +108,25 @@ def parent_child_correlation(g: pd.DataFrame) -> pd.DataFrame:
     keys = [*trial_keys(m), "generation"]
     rows = []
     for gene in genes:
-        rs = []
-        for _, part in m.dropna(subset=[f"{gene}_parent"]).groupby(keys, dropna=False):
-            a, b = part[f"{gene}_parent"].to_numpy(float), part[gene].to_numpy(float)
-            if a.size >= 3 and np.ptp(a) > 0 and np.ptp(b) > 0:
-                rs.append(float(np.corrcoef(a, b)[0, 1]))
-        rows.append(dict(gene=gene, mean_r=float(np.mean(rs)) if rs else np.nan, n=len(rs)))
+        r = _group_correlations(m.dropna(subset=[f"{gene}_parent"]), keys, f"{gene}_parent", gene)
+        rows.append(dict(gene=gene, mean_r=float(r.mean()) if len(r) else np.nan, n=len(r)))
     return pd.DataFrame(rows, columns=["gene", "mean_r", "n"])
+
+
+def _group_correlations(d: pd.DataFrame, keys: list, x: str, y: str) -> np.ndarray:
+    """Pearson's r of columns x and y within each group of `keys` that has at least 3
+    rows and neither side constant, in group order (one groupby for all groups: the
+    same r as `np.corrcoef` per group, to rounding)."""
+    a, b = d[x].to_numpy(float), d[y].to_numpy(float)
+    groups = d.groupby(keys, dropna=False, sort=True).ngroup().to_numpy()
+    n = np.bincount(groups)
+    da = a - (np.bincount(groups, a) / n)[groups]
+    db = b - (np.bincount(groups, b) / n)[groups]
+    sab, saa, sbb = (np.bincount(groups, v) for v in (da * db, da * da, db * db))
+    spread = pd.DataFrame({"g": groups, "a": a, "b": b}).groupby("g").agg(["min", "max"])
+    varies_a = (spread["a", "max"] > spread["a", "min"]).to_numpy()
+    varies_b = (spread["b", "max"] > spread["b", "min"]).to_numpy()
+    ok = (n >= 3) & varies_a & varies_b
+    with np.errstate(invalid="ignore", divide="ignore"):
+        r = sab / np.sqrt(saa * sbb)
+    return np.clip(r[ok], -1.0, 1.0)
