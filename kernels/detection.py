@@ -119,6 +119,19 @@ def _func_view_cell(w: ti.template(), p):
 
 
 @ti.func
+def _func_other_view_cell(w: ti.template(), p, q):
+    """1 if points p and q stand in viewpoints of different hashes (`_func_view_cell`),
+    else 0. The same cell gives the same hash, so the hashes are computed only where
+    the cells differ (a robot stays in its cell for most steps)."""
+    inv = w.fp[FP_VIEW_CELL_INV]
+    other = 0
+    cp, cq = ti.floor(p * inv), ti.floor(q * inv)
+    if cp[0] != cq[0] or cp[1] != cq[1]:
+        other = 1 if _func_view_cell(w, p) != _func_view_cell(w, q) else 0
+    return other
+
+
+@ti.func
 def _func_viewpoint_draw(w: ti.template(), t, i, cell, q):
     """The uniform draw that decides, once and for good, whether robot i recognises the
     object at q from the viewpoint `cell` (`_func_view_cell`): keyed on (trial seed,
@@ -296,7 +309,7 @@ def _func_count_sighting(w: ti.template(), t, i, step, lay, o, q, p, look, memo)
                     draw = 1
         elif mode == DETECT_PER_VIEWPOINT:
             draw = 0  # only a pair new since the step before can be new at all
-            if entered == 1 or _func_view_cell(w, p) != _func_view_cell(w, w.pos_prev[t, i]):
+            if entered == 1 or _func_other_view_cell(w, p, w.pos_prev[t, i]) == 1:
                 draw = _func_new_viewpoint(w, t, i, p, q)
         if draw == 1:
             w.draws[t, i] = w.draws[t, i] + 1

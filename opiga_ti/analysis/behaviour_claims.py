@@ -21,7 +21,7 @@ from scipy import stats
 
 from .comparison_claims import pick_extreme
 from .intervals import log_contrasts, omnibus, selection_aware
-from .stats import ALPHA, METRICS, learning_time_table, spearman_ci, wilson_interval
+from .stats import ALPHA, METRICS, learning_time_table, spearman_ci, spearman_rows, wilson_interval
 from .verdicts import (
     AGREES,
     DISAGREES,
@@ -316,11 +316,6 @@ def shuffled_fitter_encounters(g: pd.DataFrame) -> pd.Series:
     return g["encounters"] * q
 
 
-def _rho_pair(x, a, b):
-    """Spearman rho of x with a and with b (NaN for a constant variable)."""
-    return spearman_ci(x, a)[0], spearman_ci(x, b)[0]
-
-
 def _claim_encounters_go_with_collection(tables, metric):
     """Figs. 11-13 (section 5, 1.4 m arena, RN, 15 robots): "for certain trials that
     performed well, the number of interactions was markedly greater". Measure: across
@@ -348,13 +343,9 @@ def _claim_encounters_go_with_collection(tables, metric):
     if not (math.isfinite(rho) and math.isfinite(rho_c)):
         raise MissingData(f"{metric} or the encounters do not vary across the {n} trials")
     effect = rho - rho_c
-    rng = np.random.default_rng(BOOTSTRAP_SEED)
-    boot = []
-    for _ in range(BOOTSTRAP):
-        k = rng.integers(0, n, n)
-        a, b = _rho_pair(x[k], enc[k], ctl[k])
-        boot.append(a - b)
-    boot = np.asarray(boot)
+    # All resamples at once: the same draws as one resample after another.
+    k = np.random.default_rng(BOOTSTRAP_SEED).integers(0, n, (BOOTSTRAP, n))
+    boot = spearman_rows(x[k], enc[k]) - spearman_rows(x[k], ctl[k])
     boot = boot[np.isfinite(boot)]
     lo, hi = (float(q) for q in np.quantile(boot, [0.025, 0.975]))
     p = float(min(1.0, 2 * min((boot <= 0).mean(), (boot >= 0).mean()) + 1 / (boot.size + 1)))

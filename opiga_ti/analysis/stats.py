@@ -189,6 +189,20 @@ def wilson_interval(k: int, n: int, level: float = 0.95) -> tuple[float, float]:
     return max(0.0, centre - half), min(1.0, centre + half)
 
 
+def spearman_rows(x, y) -> np.ndarray:
+    """Spearman's rho of each row of x with the same row of y, (B, n) arrays: (B,) rho,
+    NaN for a row where x or y is constant (`spearman_ci`'s rho for every row at once,
+    the same to rounding)."""
+    x, y = np.asarray(x, float), np.asarray(y, float)
+    rx, ry = stats.rankdata(x, axis=1), stats.rankdata(y, axis=1)
+    dx = rx - rx.mean(axis=1, keepdims=True)
+    dy = ry - ry.mean(axis=1, keepdims=True)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        rho = (dx * dy).sum(axis=1) / np.sqrt((dx * dx).sum(axis=1) * (dy * dy).sum(axis=1))
+    constant = (np.ptp(x, axis=1) == 0) | (np.ptp(y, axis=1) == 0) | (x.shape[1] < 2)
+    return np.where(constant, np.nan, np.clip(rho, -1.0, 1.0))
+
+
 def spearman_ci(x, y, level: float = 0.95) -> tuple[float, float, float, int]:
     """Spearman's rho of x and y with a Fisher-z interval.
 
