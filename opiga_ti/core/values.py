@@ -22,6 +22,7 @@ number, got nan`).
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 import numbers
 import typing
@@ -155,11 +156,19 @@ class Strict:
     SECTION: typing.ClassVar[str] = ""
 
     def __post_init__(self):
-        hints = typing.get_type_hints(type(self))
         prefix = f"{self.SECTION}." if self.SECTION else ""
-        for f in dataclasses.fields(self):
-            value = convert(f"{prefix}{f.name}", hints[f.name], getattr(self, f.name))
-            object.__setattr__(self, f.name, value)
+        for name, hint in _field_hints(type(self)):
+            value = convert(f"{prefix}{name}", hint, getattr(self, name))
+            object.__setattr__(self, name, value)
+
+
+@functools.cache
+def _field_hints(cls) -> tuple:
+    """((field name, resolved type hint), ...) of a `Strict` dataclass, resolved once per
+    class: `typing.get_type_hints` evaluates every annotation string on each call, which
+    made building a config cost about 0.7 ms."""
+    hints = typing.get_type_hints(cls)
+    return tuple((f.name, hints[f.name]) for f in dataclasses.fields(cls))
 
 
 def merge(base, overrides: dict, prefix: str = ""):
