@@ -19,7 +19,7 @@ Cases (all on one machine, one run, so ratios compare):
   and each Urban scaling case again with `--scaling-cars` cars.
 
 Each case is timed `--repeat` times after a warm-up run (which compiles; `warmup_s`);
-the median is reported. Each paper-regime row also gives its work per robot-step
+the median is reported. Each paper-regime row of the first regime also gives its work per robot-step
 (`work_per_robot_step`: proximity-ray and line-of-sight traces and their steps, object
 visits, draws, pair tests; kernels/work.py) from a counting build of its first
 `WORK_TRIALS` trials: counts that do not depend on the machine. Scaling cases under
@@ -318,8 +318,9 @@ def _paper_rows(args, regime_of, records, row) -> None:
             config = regime_of(paper_regime(args.duration, args.trials), regime)
             rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
             rec.update(case="paper regime", regime=regime)
-            rec["work_per_robot_step"] = work_case(config.replace(algorithm=alg), args.arch)
-            rec["work_trials"] = min(config.n_trials, WORK_TRIALS)
+            if regime == args.regimes[0]:  # a counting build compiles its own kernels
+                rec["work_per_robot_step"] = work_case(config.replace(algorithm=alg), args.arch)
+                rec["work_trials"] = min(config.n_trials, WORK_TRIALS)
             row(
                 rec,
                 f"{rec['case']:<24} {regime:<9} {alg:<8} "

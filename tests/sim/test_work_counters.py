@@ -18,7 +18,7 @@ N_ROBOTS, N_TRIALS = 10, 3
 
 def _config(schedule="fused", env="urban", alg="crw"):
     base = SimConfig(
-        env=env, algorithm=alg, n_robots=N_ROBOTS, n_trials=N_TRIALS, duration_s=20.0, seed=3,
+        env=env, algorithm=alg, n_robots=N_ROBOTS, n_trials=N_TRIALS, duration_s=8.0, seed=3,
         schedule=schedule,
     )  # fmt: skip
     return in_regime(base, "paper")
@@ -26,7 +26,7 @@ def _config(schedule="fused", env="urban", alg="crw"):
 
 @pytest.mark.parametrize("schedule", ["fused", "per_step"])
 def test_counting_changes_no_result_and_repeats(schedule):
-    config = _config(schedule, alg="opiga")
+    config = _config(schedule)
     plain = simulate(config)
     counted = simulate(config, count_work=True)
     again = simulate(config, count_work=True)

@@ -48,11 +48,13 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
         assert r["vs_reference"] == r["robot_steps_per_s"] / r["reference_robot_steps_per_s"]
         assert isinstance(r["result_hash"], str) and len(r["result_hash"]) == 16
         assert r["warmup_s"] > 0
-    # Paper-regime rows carry their work per robot-step (a counting build): every
-    # counter, and the all-pairs loop's n (n - 1) / 2 pair tests per trial-step.
+    # The first regime's paper-regime rows carry their work per robot-step (a counting
+    # build): every counter, and the all-pairs loop's n (n - 1) / 2 pair tests per
+    # trial-step; the other regime's rows none.
+    assert not any("work_per_robot_step" in r for r in paper_rows[n:])
     from opiga_ti.kernels import WORK_NAMES
 
-    for r in paper_rows:
+    for r in paper_rows[:n]:  # the first regime's
         assert set(r["work_per_robot_step"]) == set(WORK_NAMES)
         assert r["work_per_robot_step"]["pair_tests"] == pytest.approx((r["robots"] - 1) / 2)
     assert "work per robot-step (counting build" in printed
