@@ -308,7 +308,8 @@ def _func_act(w: ti.template(), t, i, step, ctrl: ti.template(), ablate: ti.temp
                         bits = _func_candidates(w, lay, cx, cy, inside, k)
                         while bits != 0:
                             low = bits & (~bits + ti.u32(1))
-                            o = 32 * k + 31 - ti.cast(ti.math.clz(low), ti.i32)
+                            # popcnt, not clz: Taichi's SPIR-V (Vulkan) code for clz fails
+                            o = 32 * k + ti.cast(ti.math.popcnt(low - ti.u32(1)), ti.i32)
                             bits = bits ^ low
                             best, ids, memo = _func_consider_object(
                                 w, t, i, step, lay, o, p, d_old, look, state, target, limits,
