@@ -195,6 +195,19 @@ def resolve_schedule(config: SimConfig, arch: str) -> str:
     return "fused"
 
 
+def _write_grid_statics(world, scene: Scene, layouts, config) -> None:
+    """A grid world's clearance grids and object-candidate cells, per layout."""
+    clr = np.full(world.clr.shape, -1.0, dtype=np.float32)
+    for k, c in enumerate(scene.clr):
+        clr[k, : c.shape[0], : c.shape[1]] = c
+    world.write("clr", clr)
+    cand = np.zeros(world.obj_cand.shape, dtype=np.uint32)
+    reach = max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m)
+    for k, layout in enumerate(layouts):
+        cand[k] = object_candidates(layout, reach, cand.shape[-1])
+    world.write("obj_cand", cand)
+
+
 def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     """Write every robot, object and layout field for step 0."""
     T, N = batch.shape  # noqa: N806
@@ -219,15 +232,7 @@ def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
     world.write("nav_code" if scene.spatial else "nav", nav)
     world.write("home_steps", HOME_STEPS)
     if not scene.spatial:
-        clr = np.full(world.clr.shape, -1.0, dtype=np.float32)
-        for k, c in enumerate(scene.clr):
-            clr[k, : c.shape[0], : c.shape[1]] = c
-        world.write("clr", clr)
-        cand = np.zeros(world.obj_cand.shape, dtype=np.uint32)
-        reach = max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m)
-        for k, layout in enumerate(layouts):
-            cand[k] = object_candidates(layout, reach, cand.shape[-1])
-        world.write("obj_cand", cand)
+        _write_grid_statics(world, scene, layouts, config)
     else:
         rect = np.zeros(world.rect.shape + (4,), dtype=np.float32)
         for k, layout in enumerate(layouts):
