@@ -268,6 +268,11 @@ def build_parser():
         help="regimes of the paper-regime rows, comma-separated; the traffic, breakdown and "
         "scaling rows run in the first",
     )
+    p.add_argument(
+        "--no-work",
+        action="store_true",
+        help="skip the paper-regime rows' work counts (their counting builds compile apart)",
+    )
     add_profile_option(p)
     add_plugin_option(p)
     add_progress_option(p)
@@ -318,7 +323,7 @@ def _paper_rows(args, regime_of, records, row) -> None:
             config = regime_of(paper_regime(args.duration, args.trials), regime)
             rec = time_case(config.replace(algorithm=alg), args.arch, args.repeat)
             rec.update(case="paper regime", regime=regime)
-            if regime == args.regimes[0]:  # a counting build compiles its own kernels
+            if regime == args.regimes[0] and not args.no_work:  # compiled apart
                 rec["work_per_robot_step"] = work_case(config.replace(algorithm=alg), args.arch)
                 rec["work_trials"] = min(config.n_trials, WORK_TRIALS)
             row(

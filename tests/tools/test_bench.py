@@ -15,6 +15,7 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
     out = tmp_path / "bench.json"
     args = ["--trials", "4", "--duration", "2", "--repeat", "1", "--scaling", "2000"]
     args += ["--cars", "0", "--scaling-cars", "0", "--reference-runs", "1"]  # traffic: below
+    args += ["--no-work"]  # work counts: below
     rc = main([*args, "--scaling-steps", "20", "--json", str(out)])
     assert rc == 0
     written = json.loads(out.read_text())
@@ -48,16 +49,7 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
         assert r["vs_reference"] == r["robot_steps_per_s"] / r["reference_robot_steps_per_s"]
         assert isinstance(r["result_hash"], str) and len(r["result_hash"]) == 16
         assert r["warmup_s"] > 0
-    # The first regime's paper-regime rows carry their work per robot-step (a counting
-    # build): every counter, and the all-pairs loop's n (n - 1) / 2 pair tests per
-    # trial-step; the other regime's rows none.
-    assert not any("work_per_robot_step" in r for r in paper_rows[n:])
-    from opiga_ti.kernels import WORK_NAMES
-
-    for r in paper_rows[:n]:  # the first regime's
-        assert set(r["work_per_robot_step"]) == set(WORK_NAMES)
-        assert r["work_per_robot_step"]["pair_tests"] == pytest.approx((r["robots"] - 1) / 2)
-    assert "work per robot-step (counting build" in printed
+    assert not any("work_per_robot_step" in r for r in records)  # --no-work
     ref = written["reference"]
     assert ref["timings"] == len(records)
     assert ref["min_robot_steps_per_s"] <= ref["robot_steps_per_s"] <= ref["max_robot_steps_per_s"]
@@ -127,3 +119,21 @@ def test_the_reference_kernel_runs_the_same_workload_every_time():
     assert summary["trials"] * summary["robots"] == 1024 * 15
     changed = dict(b, checksum="0")
     assert isinstance(bench_reference.summary([a, changed])["checksum"], list)
+
+
+def test_a_paper_row_gets_its_work_per_robot_step():
+    """Without --no-work, the first regime's paper-regime rows carry their work per
+    robot-step from a counting build: every counter, and the all-pairs loop's
+    n (n - 1) / 2 pair tests per trial-step; the table prints them."""
+    from opiga_ti.kernels import WORK_NAMES
+
+    from opiga_ti.tools.bench import _work_table, paper_regime, work_case
+
+    work = work_case(paper_regime(1.0, 4).replace(algorithm="crw"), "cpu")
+    assert set(work) == set(WORK_NAMES)
+    assert work["pair_tests"] == pytest.approx((15 - 1) / 2)
+    lines = []
+    _work_table([{"regime": "paper", "controller": "crw", "work_per_robot_step": work,
+                  "work_trials": 4}], lines.append)  # fmt: skip
+    assert lines[0].startswith("\nwork per robot-step (counting build, first 4 trials")
+    assert "crw" in lines[-1] and len(lines) == 3
