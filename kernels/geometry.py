@@ -90,15 +90,29 @@ def _func_trace_static(w: ti.template(), lay, origin, direction, max_dist):
         t = 0.0
         steps = 0
         for _ in range(32):
-            c = _func_clearance(w, lay, origin + t * direction)
+            t, live = _func_sphere_step(w, lay, origin, direction, t, max_dist)
             steps += 1
-            if c < 1e-3:
-                break
-            t += c
-            if t >= max_dist:
+            if live == 0:
                 break
         result = ti.min(t, max_dist)
     return result, steps
+
+
+@ti.func
+def _func_sphere_step(w: ti.template(), lay, origin, direction, t, max_dist):
+    """One step of a sphere trace on the clearance grid from distance t (m) along the
+    ray: (the next distance, 1 while the ray goes on, 0 once it meets an obstacle, a
+    clearance under 1 mm, or reaches max_dist)."""
+    c = _func_clearance(w, lay, origin + t * direction)
+    live = 1
+    t_next = t
+    if c < 1e-3:
+        live = 0
+    else:
+        t_next = t + c
+        if t_next >= max_dist:
+            live = 0
+    return t_next, live
 
 
 @ti.func
@@ -122,14 +136,10 @@ def _func_trace_three(w: ti.template(), lay, o_l, o_f, o_r, d_l, d_f, d_r, max_d
                 origin = o_l if r == 0 else (o_f if r == 1 else o_r)
                 direction = d_l if r == 0 else (d_f if r == 1 else d_r)
                 if live[r] == 1:
-                    c = _func_clearance(w, lay, origin + t[r] * direction)
+                    t_r, live_r = _func_sphere_step(w, lay, origin, direction, t[r], max_dist)
+                    t[r] = t_r
+                    live[r] = live_r
                     steps += 1
-                    if c < 1e-3:
-                        live[r] = 0
-                    else:
-                        t[r] = t[r] + c
-                        if t[r] >= max_dist:
-                            live[r] = 0
             if live[0] + live[1] + live[2] == 0:
                 break
         out = ti.min(t, max_dist)

@@ -58,6 +58,12 @@ def layout_grids(layout: Layout, cell_m: float, radius_m: float):
     return _GRID_CACHE[key]
 
 
+def scan_reach_m(config: SimConfig, layout: Layout) -> float:
+    """The farthest (m, centre to centre) a robot picks up or sees an object: the larger
+    of the camera range and the pickup distance (body plus object radius)."""
+    return max(config.robot.camera_range_m, config.robot.radius_m + layout.object_radius_m)
+
+
 def object_candidates(layout: Layout, reach_m: float, words: int) -> np.ndarray:
     """(CAND_CELLS, CAND_CELLS, words) uint32: per candidate cell of a grid world (side /
     CAND_CELLS a side), the bit set of the layout's objects (object o: bit o % 32 of word
@@ -253,11 +259,7 @@ def build_scene(config: SimConfig, layouts: list[Layout]) -> Scene:
         # Half the larger of the camera and pickup ranges: a searching robot's scan box
         # (pickup disc and view) then spans about 3 x 4 bins, a third of the area of
         # the 3 x 3 camera-range bins it scanned before.
-        objects=object_index(
-            layouts,
-            max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m)
-            / 2,
-        ),
+        objects=object_index(layouts, scan_reach_m(config, layouts[0]) / 2),
         robot_bins=bins,
         robot_cell_m=cell,
     )

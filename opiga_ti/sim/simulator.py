@@ -23,7 +23,7 @@ from ..world.grids import HOME_DIRECT, HOME_STEPS
 from ..world.layouts import Layout
 from .batch import Batch, get_world, pow2
 from .features import active_features
-from .scene import CLEAR_CAP_M, Scene, build_scene, object_candidates
+from .scene import CLEAR_CAP_M, Scene, build_scene, object_candidates, scan_reach_m
 from .tables import object_table, robot_table, trace_table, trial_table
 
 codes = kernels.codes
@@ -202,7 +202,7 @@ def _write_grid_statics(world, scene: Scene, layouts, config) -> None:
         clr[k, : c.shape[0], : c.shape[1]] = c
     world.write("clr", clr)
     cand = np.zeros(world.obj_cand.shape, dtype=np.uint32)
-    reach = max(config.robot.camera_range_m, config.robot.radius_m + layouts[0].object_radius_m)
+    reach = scan_reach_m(config, layouts[0])
     for k, layout in enumerate(layouts):
         cand[k] = object_candidates(layout, reach, cand.shape[-1])
     world.write("obj_cand", cand)

@@ -19,16 +19,16 @@ Cases (all on one machine, one run, so ratios compare):
   and each Urban scaling case again with `--scaling-cars` cars.
 
 Each case is timed `--repeat` times after a warm-up run (which compiles; `warmup_s`);
-the median is reported. Each paper-regime row of the first regime also gives its work per robot-step
-(`work_per_robot_step`: proximity-ray and line-of-sight traces and their steps, object
-visits, draws, pair tests; kernels/work.py) from a counting build of its first
-`WORK_TRIALS` trials: counts that do not depend on the machine. Scaling cases under
-10^5 robots are timed more often (up to 10x; `repeats` in the JSON record). After every
-case the frozen reference kernel (`bench_reference`) is timed, and the row is also given
-as a ratio to it
-(`vs_reference`). The JSON holds `run` (machine, threads, versions, commit, steal time
-and involuntary context switches over the run), `reference` (its figures over the run)
-and `records` (one per row, each with the result hash of its timed runs).
+the median is reported. Each paper-regime row of the first regime also gives its work
+per robot-step (`work_per_robot_step`: proximity-ray and line-of-sight traces and their
+steps, object visits, draws, pair tests; kernels/work.py) from a counting build of its
+first `WORK_TRIALS` trials: counts that do not depend on the machine (`--no-work` skips
+them). Scaling cases under 10^5 robots are timed more often (up to 10x; `repeats` in the
+JSON record). After every case the frozen reference kernel (`bench_reference`) is
+timed, and the row is also given as a ratio to it (`vs_reference`). The JSON holds
+`run` (machine, threads, versions, commit, steal time and involuntary context switches
+over the run), `reference` (its figures over the run) and `records` (one per row, each
+with the result hash of its timed runs).
 """
 
 from __future__ import annotations
