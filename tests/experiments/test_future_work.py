@@ -54,9 +54,16 @@ def test_nests_lie_on_a_grid_and_leave_out_buildings():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env", ["rn", "urban"])
-@pytest.mark.parametrize("world", ["grid", "spatial"])
-def test_every_delivery_is_into_a_nest_and_the_nearest_one(env, world):
+@pytest.mark.parametrize(
+    ("world", "env"),
+    [
+        ("grid", "rn"),
+        ("grid", "urban"),
+        ("spatial", "rn"),
+        pytest.param("spatial", "urban", marks=pytest.mark.long),
+    ],
+)
+def test_every_delivery_is_into_a_nest_and_the_nearest_one(world, env):
     kw = {"schedule": "per_step", "spatial": "on"} if world == "spatial" else {}
     config = SimConfig(
         env=env, algorithm="crw", n_robots=12, n_trials=2, duration_s=30.0, trace_every=1,

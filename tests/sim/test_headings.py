@@ -13,6 +13,10 @@ from ..helpers import small
 LONG = pytest.mark.long  # full runs only (pyproject.toml's markers)
 
 COMPASS = {"headings": "compass4"}
+# Every controller; LAS and the spiral plugin in full runs only: LAS turns with CRW's turn
+# and steers as the approach does, the spiral only turns left by 90 degrees (Levy, which
+# draws its own compass legs, stays in).
+SOME_LONG = [pytest.param(a, marks=LONG) if a in ("las", "spiral") else a for a in CONTROLLERS]
 
 
 def _off_axis_deg(trace) -> np.ndarray:
@@ -22,7 +26,7 @@ def _off_axis_deg(trace) -> np.ndarray:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algorithm", CONTROLLERS)
+@pytest.mark.parametrize("algorithm", SOME_LONG)
 def test_compass_headings_take_only_the_four_values(algorithm, spiral):
     config = small(algorithm=algorithm, n_robots=10, duration_s=60.0, trace_every=1, robot=COMPASS)
     result = simulate(config)
@@ -76,7 +80,7 @@ def test_rarer_recognition_means_fewer_deliveries():
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algorithm", CONTROLLERS)
+@pytest.mark.parametrize("algorithm", SOME_LONG)
 def test_compass_and_recognition_give_the_same_results_in_both_schedules(algorithm, spiral):
     robot = {"headings": "compass4", "detection": "per_second", "recognition_per_s": 0.2}
     config = small(algorithm=algorithm, n_robots=6, n_trials=3, duration_s=40.0, robot=robot)

@@ -123,7 +123,7 @@ def test_an_led_range_beyond_the_sensor_reach_still_gives_encounters(spatial):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("env_seed", [11, 15])
+@pytest.mark.parametrize("env_seed", [11, pytest.param(15, marks=pytest.mark.long)])
 def test_binned_buildings_give_the_grid_ray_distances(env_seed):
     layout = generate_layout("urban", env_seed)
     n = 300

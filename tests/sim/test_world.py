@@ -164,7 +164,7 @@ def test_a_trial_alone_equals_the_same_trial_in_a_batch_of_200(algorithm, spiral
 @pytest.mark.parametrize(
     "algorithm, cars, spatial",
     [
-        ("crw", 0, "off"),
+        pytest.param("crw", 0, "off", marks=pytest.mark.long),  # OPI-GA's run covers it
         ("opiga", 0, "off"),
         pytest.param("crw", 3, "off", marks=pytest.mark.long),
         pytest.param("opiga", 0, "on", marks=pytest.mark.long),

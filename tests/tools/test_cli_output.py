@@ -109,7 +109,7 @@ def test_bench_shows_a_bar_over_its_rows_on_stderr(progress, tmp_path, monkeypat
     monkeypatch.setattr(bench, "time_case", _fake_case)
     reference = {"robot_steps_per_s": 1e7, "cpu_ns_per_robot_step": 1.0, "cores": 1.0}
     monkeypatch.setattr(bench.bench_reference, "rate", lambda runs: dict(reference, checksum="c"))
-    flags = ["--scaling", "1000", "--out", str(tmp_path / "b.json")]
+    flags = ["--scaling", "1000", "--no-work", "--out", str(tmp_path / "b.json")]
     capsys.readouterr()
     assert bench.main(flags + ([] if progress else ["--no-progress"])) == 0
     out, err = capsys.readouterr()
