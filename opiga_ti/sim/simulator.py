@@ -1,33 +1,29 @@
 """Run a batch of trials: layouts -> world fields -> kernels, with the controller's
 Python half at its sync steps. `simulate(config)` is the public entry point; the world
-and its numpy access are in opiga_ti.sim.batch, the result tables in opiga_ti.sim.tables.
+and its numpy access are in opiga_ti.sim.batch, its step-0 writes in
+opiga_ti.sim.world_fill, the `SimResult` in opiga_ti.sim.result.
 """
 
 from __future__ import annotations
 
-import math
 import time
-from dataclasses import dataclass, field
 
 import numpy as np
-import pandas as pd
 
 from .. import controllers, kernels
-from ..config.sim import COLLISION_SENSING, SimConfig
-from ..core.detection import DETECTIONS
+from ..config.sim import SimConfig
 from ..core.errors import ConfigError
-from ..core.rng import S_START_HEADING, trial_seeds, uniform
-from ..core.values import convert, seed_array, steps
+from ..core.rng import trial_seeds
+from ..core.values import convert, seed_array
 from ..world.environments import generate_layout
-from ..world.grids import HOME_DIRECT, HOME_STEPS
 from ..world.layouts import Layout
 from .batch import Batch, get_world, pow2
 from .features import active_features
-from .scene import CLEAR_CAP_M, Scene, build_scene, object_candidates, scan_reach_m
-from .tables import object_table, robot_table, trace_table, trial_table
+from .result import SimResult, build_result
+from .scene import build_scene
+from .world_fill import fill_params, reset_world
 
 codes = kernels.codes
-_COMPASS = np.array([[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]])  # headings 0..270 deg
 PER_STEP_MIN_ROBOTS = 256  # auto schedule: per-step launches from this population up
 PROGRESS_EVERY = 1024  # steps between progress callbacks
 FUSED_ON_VULKAN = (
@@ -35,149 +31,6 @@ FUSED_ON_VULKAN = (
     "thread, and on Mesa's lavapipe device atomics inside such a loop end it early; use "
     "'per_step' or 'auto'"
 )
-
-
-@dataclass(repr=False)
-class SimResult:
-    """What a batch of trials produced: long-format tables, one row per trial, robot,
-    generation, frame or object, each carrying its `trial` index (docs/outputs.md gives
-    every column with its unit). Lengths are in metres, times in seconds, steps of
-    `config.dt_s` seconds.
-
-    Attributes:
-        trials: n_trials rows: the trial's seed, labels and outcomes (objects collected,
-            collisions, encounters, time to half the objects in s, ...).
-        robots: n_trials x n_robots rows, one per (trial, robot): objects collected and
-            picked up, collisions, encounters, whether carrying at the end, end x, y (m).
-        generations: OPI-GA only, one row per robot at each generation boundary and at
-            the trial's end: time_s, decoded genes, fitness, c_g, e_g, strategy PMF,
-            energy, x, y (m); None for the other controllers.
-        trace: with `config.trace_every` > 0, n_trials x n_robots x frames rows: trial,
-            robot, step, x, y (m), heading (rad), state, stopped, every `trace_every`
-            steps and at the last; else None.
-        objects: n_trials x objects rows, one per (trial, object): x, y (m), picked_step,
-            dropped_step (-1: never), picked_by (robot id, -1), dropped_nest.
-        end_state: the controller's learned state per trial, arrays with a leading
-            n_trials axis (to start a follow-on run from, `simulate(initial_state=...)`);
-            empty for memoryless controllers.
-        layouts: the `Layout`s used: one shared by every trial, or one per trial.
-        timing: seconds in kernels and on the Python side (kernel_s, python_s,
-            total_s), the CPU seconds of all the process's threads over total_s
-            (cpu_s), robot_steps, schedule, world_bytes (the fields of the world
-            the run used) and detection_bytes (its fields the detection models and
-            the collision stop add: `kernels.DETECTION_STATE`).
-        cars: with cars and a trace, n_trials x cars x frames rows: trial, car, step,
-            x, y (m), lane at the trace's frames; else None.
-        config: the `SimConfig` the trials ran with (None if not known).
-
-    `repr()` is a one-line summary (the config's env, algorithm, robots, trials and
-    duration, and each table's rows), not the tables.
-    """
-
-    trials: pd.DataFrame
-    robots: pd.DataFrame
-    generations: pd.DataFrame | None
-    trace: pd.DataFrame | None
-    objects: pd.DataFrame
-    end_state: dict
-    layouts: list
-    timing: dict = field(default_factory=dict)
-    cars: pd.DataFrame | None = None
-    config: SimConfig | None = None
-
-    def __repr__(self) -> str:
-        c = self.config
-        head = (
-            f"env={c.env!r}, algorithm={c.algorithm!r}, robots={c.n_robots}, "
-            f"trials={c.n_trials}, duration_s={c.duration_s:g}; "
-            if c is not None
-            else ""
-        )
-        tables = ("trials", "robots", "generations", "trace", "objects", "cars")
-        rows = ", ".join(
-            f"{name} {'-' if getattr(self, name) is None else len(getattr(self, name))}"
-            for name in tables
-        )
-        return f"SimResult({head}rows: {rows})"
-
-    def view(self, trial: int = 0, path="trial.html", max_mb: float = 25.0, stride=None):
-        """Write trial `trial` as a self-contained interactive HTML page (`opiga_ti.viewer`;
-        docs/viewer.md); needs a trace. Returns the path written.
-
-        Args:
-            trial: the trial's index.
-            path: the HTML file to write (parent folders are made).
-            max_mb: size cap of the page; the frame stride is chosen to fit it.
-            stride: show every `stride`-th traced frame instead (ConfigError if over the cap).
-        """
-        from ..viewer import page
-        from ..viewer import trial as trials
-
-        return page.write_page(trials.from_result(self, trial), path, max_mb, stride)[0]
-
-
-def _fill_params(world, config: SimConfig, layout: Layout, scene: Scene, controller,
-                 features) -> None:  # fmt: skip
-    """The world's parameter tables (kernels.codes FP_*, IP_*): the robot's, the arena's,
-    the CRW's (shared by the controllers that walk), the features', then the
-    controller's own."""
-    r = config.robot
-    dt = config.dt_s
-    fp = np.zeros(codes.N_FP, dtype=np.float32)
-    fp[codes.FP_DT] = dt
-    fp[codes.FP_RADIUS] = r.radius_m
-    fp[codes.FP_SENSOR_RANGE] = r.sensor_range_m
-    fp[codes.FP_AVOID_DIST] = r.avoid_distance_m
-    fp[codes.FP_COLLISION_DIST] = r.collision_distance_m
-    fp[codes.FP_CONTACT_RELEASE] = r.contact_release_m
-    fp[codes.FP_CAMERA_RANGE] = r.camera_range_m
-    fp[codes.FP_CAMERA_COS] = math.cos(math.radians(r.camera_half_angle_deg))
-    fp[codes.FP_CAMERA_SIN] = math.sin(math.radians(r.camera_half_angle_deg))
-    # A probability per second as a probability per step: 1 stays exactly 1 (always).
-    fp[codes.FP_RECOGNISE] = 1.0 - (1.0 - r.recognition_per_s) ** dt
-    fp[codes.FP_RECOGNISE_SIGHTING] = r.recognition_per_sighting
-    fp[codes.FP_RECOGNISE_VIEWPOINT] = r.recognition_per_viewpoint
-    fp[codes.FP_VIEW_CELL_INV] = 1.0 / r.view_cell_m
-    fp[codes.FP_LEG_TOL] = r.top_speed_mps * dt
-    fp[codes.FP_PICKUP_DIST] = r.radius_m + layout.object_radius_m
-    fp[codes.FP_LED_RANGE] = 2 * r.radius_m + r.led_extra_m
-    fp[codes.FP_PAIR_REACH] = r.interaction_reach_m
-    fp[codes.FP_CELL] = config.grid_cell_m
-    fp[codes.FP_INV_CELL] = 1.0 / config.grid_cell_m
-    fp[codes.FP_CRW_AHEAD] = config.crw.p_ahead
-    fp[codes.FP_SIDE] = layout.side_m
-    fp[codes.FP_CAND_INV] = codes.CAND_CELLS / layout.side_m
-    ip = np.zeros(codes.N_IP, dtype=np.int32)
-    ip[codes.IP_CRW_EVERY] = steps(config.crw.interval_s, dt)
-    ip[codes.IP_AVOID_HOLD] = int(round(r.avoid_hold_s / dt))
-    # LED encounters: robots count them whatever the controller; OPI-GA can turn them off.
-    ip[codes.IP_ENCOUNTERS_ON] = int(config.opiga.encounters)
-    ip[codes.IP_COMPASS] = int(r.headings == "compass4")
-    ip[codes.IP_DETECTION] = DETECTIONS.index(r.detection)
-    ip[codes.IP_VIEW_SHARED] = int(r.viewpoint_outcome == "shared")
-    ip[codes.IP_DWELL_STEPS] = int(round(r.recognition_dwell_s / dt))
-    ip[codes.IP_COLLISION_STOP] = int(round(r.collision_stop_s / dt))
-    ip[codes.IP_COLLISION_SENSE] = COLLISION_SENSING.index(r.collision_sensing)
-    if r.detection == "dwell" and max(config.n_steps, world.capacity[2]) >= 2**24:
-        # kernels/world.py `sight` holds the tracked object and its step exactly in f32
-        raise ConfigError("robot.detection 'dwell' needs runs under 2**24 steps and objects")
-    ip[codes.IP_GRID_N] = scene.grid_n
-    ip[codes.IP_NAV_N] = scene.nav_n
-    fp[codes.FP_NAV_CELL_INV] = 1.0 / scene.nav_cell_m
-    fp[codes.FP_NAV_CELL] = scene.nav_cell_m
-    fp[codes.FP_CLEAR_CAP] = CLEAR_CAP_M
-    if scene.spatial:
-        ip[codes.IP_RECT_BINS] = scene.rects.bins
-        fp[codes.FP_RECT_BIN_INV] = 1.0 / scene.rects.bin_m
-        ip[codes.IP_OBJ_BINS] = scene.objects.bins
-        fp[codes.FP_OBJ_BIN_INV] = 1.0 / scene.objects.bin_m
-        ip[codes.IP_ROBOT_BINS] = scene.robot_bins
-        fp[codes.FP_ROBOT_BIN_INV] = 1.0 / scene.robot_cell_m
-    for feature in features:
-        feature.write_params(fp, ip)
-    controller.write_params(fp, ip, layout)
-    world.write("fp", fp)
-    world.write("ip", ip)
 
 
 def make_layouts(config: SimConfig, seeds: np.ndarray) -> list[Layout]:
@@ -193,96 +46,6 @@ def resolve_schedule(config: SimConfig, arch: str) -> str:
     if arch != "cpu" or config.n_robots >= PER_STEP_MIN_ROBOTS:
         return "per_step"
     return "fused"
-
-
-def _write_grid_statics(world, scene: Scene, layouts, config) -> None:
-    """A grid world's clearance grids and object-candidate cells, per layout."""
-    clr = np.full(world.clr.shape, -1.0, dtype=np.float32)
-    for k, c in enumerate(scene.clr):
-        clr[k, : c.shape[0], : c.shape[1]] = c
-    world.write("clr", clr)
-    cand = np.zeros(world.obj_cand.shape, dtype=np.uint32)
-    reach = scan_reach_m(config, layouts[0])
-    for k, layout in enumerate(layouts):
-        cand[k] = object_candidates(layout, reach, cand.shape[-1])
-    world.write("obj_cand", cand)
-
-
-def _reset_world(world, batch: Batch, layouts, scene: Scene, config) -> None:
-    """Write every robot, object and layout field for step 0."""
-    T, N = batch.shape  # noqa: N806
-    cap_t, cap_n, cap_o, cap_l = world.capacity[:4]
-    obj = np.zeros((cap_l, cap_o, 2), dtype=np.float32)
-    n_obj = np.zeros(cap_l, dtype=np.int32)
-    has_buildings = np.zeros(cap_l, dtype=np.int32)
-    if scene.spatial:
-        nav = np.full(world.nav_code.shape, HOME_DIRECT, dtype=np.uint8)
-    else:
-        nav = np.zeros(world.nav.shape + (2,), dtype=np.float32)
-    for k, layout in enumerate(layouts):
-        obj[k, : len(layout.objects)] = layout.objects
-        n_obj[k] = len(layout.objects)
-        has_buildings[k] = int(len(layout.buildings) > 0)
-        g = scene.nav[k].shape[0]
-        nav[k, :g, :g] = scene.nav[k]
-    world.write("n_obj", n_obj)
-    world.write("has_buildings", has_buildings)
-    for feature in batch.features:
-        feature.reset(world, batch)
-    world.write("nav_code" if scene.spatial else "nav", nav)
-    world.write("home_steps", HOME_STEPS)
-    if not scene.spatial:
-        _write_grid_statics(world, scene, layouts, config)
-    else:
-        rect = np.zeros(world.rect.shape + (4,), dtype=np.float32)
-        for k, layout in enumerate(layouts):
-            rect[k, : len(layout.buildings)] = layout.buildings
-        world.write("rect", rect)
-        counts = np.zeros(world.rect_bin_n.shape, dtype=np.int32)
-        items = np.zeros(world.rect_bin.shape, dtype=np.int32)
-        n_lay, bins, _, per_bin = scene.rects.items.shape  # a borrowed world may hold more
-        counts[:n_lay, :bins, :bins] = scene.rects.counts
-        items[:n_lay, :bins, :bins, :per_bin] = scene.rects.items
-        world.write("rect_bin_n", counts)
-        world.write("rect_bin", items)
-        index = scene.objects
-        start = np.zeros(world.obj_start.shape, dtype=np.int32)
-        start[: len(layouts), : index.start.shape[1]] = index.start
-        world.write("obj_start", start)
-        order = np.tile(np.arange(cap_o), (cap_l, 1))  # kernel object k of layout l: order[l, k]
-        for k, layout in enumerate(layouts):
-            order[k, : len(layout.objects)] = index.order[k, : len(layout.objects)]
-        obj = obj[np.arange(cap_l)[:, None], order]
-        batch.object_order = order[batch.layout_index]
-        world.fill("cell_count", 0)
-    world.write("obj", obj)
-
-    layout_of = np.zeros(cap_t, dtype=np.int32)
-    layout_of[:T] = batch.layout_index
-    world.write("layout_of", layout_of)
-    world.write("n_left", n_obj[layout_of])
-    seeds = np.zeros(cap_t, dtype=np.uint32)
-    seeds[:T] = batch.seeds
-    world.write("tseed", seeds)
-    world.reset_fields()
-
-    pos = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
-    for t in range(T):
-        pos[t, :N] = scene.starts[layout_of[t]]
-    world.write("pos", pos)
-    world.write("pos_prev", pos)
-    u = uniform(batch.seeds[:, None], np.arange(N)[None, :], 0, S_START_HEADING)
-    dirv = np.zeros((cap_t, cap_n, 2), dtype=np.float32)
-    if config.robot.headings == "compass4":  # the kernels' _func_compass_angle, in numpy
-        dirv[:T, :N] = _COMPASS[np.floor(4 * u).astype(np.int64)]
-    else:
-        dirv[:T, :N] = np.stack([np.cos(2 * np.pi * u), np.sin(2 * np.pi * u)], axis=-1)
-    dirv[T:, :, 0] = 1.0
-    dirv[:, N:, 0] = 1.0
-    world.write("dirv", dirv)
-    rid = np.zeros(world.rid.shape, dtype=np.int32)
-    rid[:] = np.arange(cap_n)[None, :]
-    world.write("rid", rid)
 
 
 def _checked_layouts(config: SimConfig, layouts, layout_index) -> np.ndarray:
@@ -371,8 +134,8 @@ def prepare(
     world = get_world(capacity, need)
     batch = Batch(world, config, seeds, layouts, layout_index, learning_time_s,
                   scene.robot_cell_m, features)  # fmt: skip
-    _reset_world(world, batch, layouts, scene, config)
-    _fill_params(world, config, layouts[0], scene, controller, features)
+    reset_world(world, batch, layouts, scene, config)
+    fill_params(world, config, layouts[0], scene, controller, features)
     controller.start(batch, initial_state)
     return batch, controller
 
@@ -447,38 +210,6 @@ def _run_loop(batch: Batch, controller, schedule: str, progress, ablate: int):
     return frames, {"kernel_s": kernel_s, "total_s": total_s, "cpu_s": cpu_s}
 
 
-def _result(batch: Batch, controller, schedule: str, frames, timing) -> SimResult:
-    """The finished run's `SimResult`."""
-    config, layouts = batch.config, batch.layouts
-    robots = robot_table(batch, config)
-    trials = trial_table(robots, batch, config, layouts)
-    extra = {}
-    for feature in batch.features:
-        trials = trials.assign(**feature.trial_columns(batch))
-        extra.update(feature.tables(batch))
-    return SimResult(
-        trials=trials,
-        robots=robots,
-        generations=controller.log(),
-        trace=trace_table(frames, batch) if frames else None,
-        objects=object_table(batch, layouts),
-        end_state=controller.export_state(batch),
-        layouts=layouts,
-        cars=extra.get("cars"),
-        config=config,
-        timing={
-            "kernel_s": timing["kernel_s"],
-            "python_s": timing["total_s"] - timing["kernel_s"],
-            "total_s": timing["total_s"],
-            "cpu_s": timing["cpu_s"],
-            "robot_steps": batch.n_trials * batch.n_robots * config.n_steps,
-            "schedule": schedule,
-            "world_bytes": batch.world.nbytes(),  # the fields of the world this run used
-            "detection_bytes": batch.world.nbytes(kernels.DETECTION_STATE),
-        },
-    )
-
-
 def simulate(
     config: SimConfig,
     *,
@@ -539,7 +270,7 @@ def simulate(
     )
     schedule = resolve_schedule(config, arch)
     frames, timing = _run_loop(batch, controller, schedule, progress, ablate)
-    result = _result(batch, controller, schedule, frames, timing)
+    result = build_result(batch, controller, schedule, frames, timing)
     if count_work:
         totals = batch.get("work").reshape(-1, len(kernels.WORK_NAMES)).sum(axis=0)
         result.timing["work"] = dict(zip(kernels.WORK_NAMES, totals.tolist(), strict=True))

@@ -131,7 +131,7 @@ def run_tests(arch: str) -> dict:
 def _timed_case(config, arch: str, repeat: int) -> dict:
     """Compile time (the first run's wall time less a steady run's) and the steady
     throughput (median of `repeat` runs) of one bench case."""
-    from .bench import time_case  # noqa: PLC0415  (starts Taichi: after the subprocesses)
+    from .bench_cases import time_case  # noqa: PLC0415  (starts Taichi: after the subprocesses)
 
     t0 = time.perf_counter()
     rec = time_case(config, arch, repeat)  # its warm-up run compiles
@@ -142,7 +142,7 @@ def _timed_case(config, arch: str, repeat: int) -> dict:
 def bench_rows(arch: str, plan: Plan, say) -> list[dict]:
     """The paper-regime and scaling rows on `arch` (this process starts it)."""
     from ..config.regimes import in_regime  # noqa: PLC0415
-    from .bench import paper_regime, scaling_case  # noqa: PLC0415
+    from .bench_cases import paper_regime, scaling_case  # noqa: PLC0415
 
     rows = []
     base = in_regime(paper_regime(plan.paper_duration_s, plan.paper_trials), "paper")

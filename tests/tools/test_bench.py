@@ -7,7 +7,8 @@ import pytest
 
 from opiga_ti.controllers import names
 from opiga_ti.core.cli import run_cli
-from opiga_ti.tools.bench import main, scaling_repeats
+from opiga_ti.tools.bench import main
+from opiga_ti.tools.bench_cases import scaling_repeats
 
 
 @pytest.mark.slow
@@ -64,7 +65,7 @@ def test_bench_quick_writes_every_case(tmp_path, capsys):
 @pytest.mark.long
 @pytest.mark.slow
 def test_a_traffic_row_pairs_runs_with_and_without_cars():
-    from opiga_ti.tools.bench import paper_regime, traffic_case
+    from opiga_ti.tools.bench_cases import paper_regime, traffic_case
 
     rec = traffic_case(paper_regime(1.0, 4).replace(algorithm="crw"), 3, "cpu", 2)
     assert rec["case"] == "traffic" and rec["cars"] == 3 and rec["pairs"] == 2
@@ -127,7 +128,8 @@ def test_a_paper_row_gets_its_work_per_robot_step():
     n (n - 1) / 2 pair tests per trial-step; the table prints them."""
     from opiga_ti.kernels import WORK_NAMES
 
-    from opiga_ti.tools.bench import _work_table, paper_regime, work_case
+    from opiga_ti.tools.bench import _work_table
+    from opiga_ti.tools.bench_cases import paper_regime, work_case
 
     work = work_case(paper_regime(1.0, 4).replace(algorithm="crw"), "cpu")
     assert set(work) == set(WORK_NAMES)

@@ -88,7 +88,7 @@ def test_a_bad_config_file_is_refused_by_the_listing_too(tmp_path, capsys):
 
 
 def _fake_case(config, arch, repeat, ablate=0):
-    """A bench record of `bench.time_case`'s keys, without running anything."""
+    """A bench record of `bench_cases.time_case`'s keys, without running anything."""
     steps = config.n_trials * config.n_robots * config.n_steps
     return {
         "controller": config.algorithm, "env": config.env, "trials": config.n_trials,
@@ -106,7 +106,7 @@ def test_bench_shows_a_bar_over_its_rows_on_stderr(progress, tmp_path, monkeypat
     from opiga_ti import controllers
     from opiga_ti.tools import bench
 
-    monkeypatch.setattr(bench, "time_case", _fake_case)
+    monkeypatch.setattr(bench.cases, "time_case", _fake_case)
     reference = {"robot_steps_per_s": 1e7, "cpu_ns_per_robot_step": 1.0, "cores": 1.0}
     monkeypatch.setattr(bench.bench_reference, "rate", lambda runs: dict(reference, checksum="c"))
     flags = ["--scaling", "1000", "--no-work", "--out", str(tmp_path / "b.json")]
