@@ -18,68 +18,79 @@ _NUMPY = {ti.f32: np.float32, ti.i32: np.int32, ti.u32: np.uint32, ti.u8: np.uin
 MAX_DIMS = 4
 
 
-@ti.data_oriented
 class FieldCopier:
-    """Reads and writes the fields of `fields` (name -> Taichi field, fixed from here on)."""
+    """Reads and writes the fields of `fields` (name -> Taichi field, fixed from here on).
+
+    Each field's shape, width, dtype and place in its group are looked up once, here: a
+    Taichi field's `shape` and an attribute of a `ti.data_oriented` object cost
+    microseconds each, and a run copies hundreds of times (`_CopyKernels` holds the
+    kernel apart, so this class's attributes are plain ones).
+    """
 
     def __init__(self, fields: dict):
-        self._fields = dict(fields)
         by_kind: dict = {}
-        for name, f in self._fields.items():
+        for name, f in fields.items():
             if len(f.shape) > MAX_DIMS:
                 raise ValueError(f"field {name!r} has {len(f.shape)} dimensions, over {MAX_DIMS}")
             by_kind.setdefault((f.dtype, _width(f)), []).append(name)
-        self._groups: list[tuple] = []
-        self._place: dict[str, tuple[int, int]] = {}  # name -> (group, index in group)
+        groups: list[tuple] = []
+        # name -> (shape, width, numpy dtype, group, index in group)
+        self._info: dict[str, tuple] = {}
         for names in by_kind.values():
             for lo in range(0, len(names), GROUP_SIZE):
                 chunk = names[lo : lo + GROUP_SIZE]
                 for k, name in enumerate(chunk):
-                    self._place[name] = (len(self._groups), k)
-                self._groups.append(tuple(self._fields[n] for n in chunk))
+                    f = fields[name]
+                    self._info[name] = (tuple(f.shape), _width(f), _NUMPY[f.dtype], len(groups), k)
+                groups.append(tuple(fields[n] for n in chunk))
+        self._kernels = _CopyKernels(tuple(groups))
 
     def dtype(self, name: str) -> type:
         """The numpy dtype of field `name`."""
-        return _NUMPY[self._fields[name].dtype]
+        return self._info[name][2]
 
     def shape(self, name: str, lead: tuple = ()) -> tuple:
         """The shape of `read(name, lead)`."""
-        f = self._fields[name]
-        width = _width(f)
-        return _block(name, f, lead) + ((width,) if width > 1 else ())
+        shape, width = self._info[name][:2]
+        return _block(name, shape, lead) + ((width,) if width > 1 else ())
 
     def read(self, name: str, lead: tuple = ()) -> np.ndarray:
         """A new array of field `name`, or of its block ``[:lead[0], :lead[1], ...]`` (the
         dimensions after `lead` whole); vector fields add their components as a last axis."""
-        block = _block(name, self._fields[name], lead)
-        out = np.empty(self._flat_shape(name, block), self.dtype(name))
-        group, k = self._place[name]
-        self._copy(group, k, _dims(block), out, True)
-        return out.reshape(self.shape(name, lead))
+        shape, width, dtype, group, k = self._info[name]
+        block = _block(name, shape, lead)
+        out = np.empty(_flat_shape(block, width), dtype)
+        self._kernels.copy(group, k, *_dims(block), out, True)
+        return out.reshape(block + ((width,) if width > 1 else ()))
 
     def write(self, name: str, values, lead: tuple = ()) -> None:
         """Write `values` (the shape `read(name, lead)` gives) into field `name`; the
         rest of the field keeps its contents."""
-        block = _block(name, self._fields[name], lead)
-        shape = self.shape(name, lead)
-        values = np.asarray(values, dtype=self.dtype(name))
-        if values.shape != shape:
-            raise ValueError(f"field {name!r}: values of shape {values.shape}, not {shape}")
-        flat = np.ascontiguousarray(values).reshape(self._flat_shape(name, block))
-        group, k = self._place[name]
-        self._copy(group, k, _dims(block), flat, False)
+        shape, width, dtype, group, k = self._info[name]
+        block = _block(name, shape, lead)
+        want = block + ((width,) if width > 1 else ())
+        values = np.asarray(values, dtype=dtype)
+        if values.shape != want:
+            raise ValueError(f"field {name!r}: values of shape {values.shape}, not {want}")
+        flat = np.ascontiguousarray(values).reshape(_flat_shape(block, width))
+        self._kernels.copy(group, k, *_dims(block), flat, False)
 
-    def _flat_shape(self, name: str, block: tuple) -> tuple:
-        """The kernel's view of a block: one row per element, a column per component."""
-        width = _width(self._fields[name])
-        return (_count(block), width) if width > 1 else (_count(block),)
+
+@ti.data_oriented
+class _CopyKernels:
+    """The copy kernel of `FieldCopier`, one compile per group of fields and direction."""
+
+    def __init__(self, groups: tuple):
+        self.groups = groups
 
     @ti.kernel
-    def _copy(self, group: ti.template(), k: ti.i32, dims: ti.types.vector(MAX_DIMS, ti.i32),
-              flat: ti.types.ndarray(), to_numpy: ti.template()):  # fmt: skip
-        """Copy field k of `group` to `flat` (to_numpy) or from it, in the block `dims`."""
-        fields = ti.static(self._groups[group])
-        for q in range(dims[0] * dims[1] * dims[2] * dims[3]):
+    def copy(self, group: ti.template(), k: ti.i32, d0: ti.i32, d1: ti.i32, d2: ti.i32,
+             d3: ti.i32, flat: ti.types.ndarray(), to_numpy: ti.template()):  # fmt: skip
+        """Copy field k of `group` to `flat` (to_numpy) or from it, in the block
+        d0 x d1 x d2 x d3 (trailing ones where the field has fewer dimensions)."""
+        fields = ti.static(self.groups[group])
+        dims = ti.Vector([d0, d1, d2, d3], ti.i32)
+        for q in range(d0 * d1 * d2 * d3):
             place = _unflatten(q, dims)
             for j in ti.static(range(len(fields))):
                 if k == j:
@@ -113,22 +124,25 @@ def _width(f) -> int:
     return f.n * f.m if isinstance(f, MatrixField) else 1
 
 
-def _block(name: str, f, lead: tuple) -> tuple:
+def _block(name: str, shape: tuple, lead: tuple) -> tuple:
+    """The block of a field of `shape` that `lead` names: lead, then the rest whole."""
     lead = tuple(int(n) for n in lead)
-    fits = len(lead) <= len(f.shape) and all(
-        0 <= n <= s for n, s in zip(lead, f.shape[: len(lead)], strict=True)
+    fits = len(lead) <= len(shape) and all(
+        0 <= n <= s for n, s in zip(lead, shape[: len(lead)], strict=True)
     )
     if not fits:
-        raise ValueError(f"field {name!r} of shape {f.shape} has no block {lead}")
-    return lead + tuple(f.shape[len(lead) :])
+        raise ValueError(f"field {name!r} of shape {shape} has no block {lead}")
+    return lead + shape[len(lead) :]
 
 
-def _dims(block: tuple) -> ti.types.vector:
-    return ti.Vector(list(block) + [1] * (MAX_DIMS - len(block)), ti.i32)
+def _dims(block: tuple) -> tuple:
+    """The block's sizes padded with ones to MAX_DIMS: the copy kernel's d0 .. d3."""
+    return block + (1,) * (MAX_DIMS - len(block))
 
 
-def _count(block: tuple) -> int:
+def _flat_shape(block: tuple, width: int) -> tuple:
+    """The kernel's view of a block: one row per element, a column per component."""
     n = 1
     for size in block:
         n *= size
-    return n
+    return (n, width) if width > 1 else (n,)
