@@ -11,7 +11,7 @@ larger world) rather than all of it.
 
 import numpy as np
 
-from .backend import MatrixField, ti
+from .backend import MatrixField, current_arch, ti
 
 GROUP_SIZE = 32  # fields per kernel: Taichi warns when a static loop unrolls more
 _NUMPY = {ti.f32: np.float32, ti.i32: np.int32, ti.u32: np.uint32, ti.u8: np.uint8}
@@ -78,10 +78,15 @@ class FieldCopier:
 
 @ti.data_oriented
 class _CopyKernels:
-    """The copy kernel of `FieldCopier`, one compile per group of fields and direction."""
+    """The copy kernel of `FieldCopier`, one compile per group of fields and direction.
+
+    On the CPU the copy loop runs in the calling thread: handing a loop to Taichi's
+    thread pool costs about 60 us a launch, more than copying a run's fields takes (a
+    field of 10^6 robots: a few milliseconds either way). On a GPU it stays parallel."""
 
     def __init__(self, groups: tuple):
         self.groups = groups
+        self.serial = current_arch() == "cpu"
 
     @ti.kernel
     def copy(self, group: ti.template(), k: ti.i32, d0: ti.i32, d1: ti.i32, d2: ti.i32,
@@ -90,6 +95,7 @@ class _CopyKernels:
         d0 x d1 x d2 x d3 (trailing ones where the field has fewer dimensions)."""
         fields = ti.static(self.groups[group])
         dims = ti.Vector([d0, d1, d2, d3], ti.i32)
+        ti.loop_config(serialize=self.serial)
         for q in range(d0 * d1 * d2 * d3):
             place = _unflatten(q, dims)
             for j in ti.static(range(len(fields))):
