@@ -142,7 +142,28 @@ def _func_cars_step(w: ti.template(), t, n, cells: ti.template()):
             w.car_stopped[t, c] = w.car_stopped[t, c] + 1
     for c in range(n_cars):
         w.car_s[t, c] = w.car_next[t, c]
-    _func_file_cars(w, t, n_cars)
+    _func_refile_cars(w, t, n_cars)
+
+
+@ti.func
+def _func_refile_cars(w: ti.template(), t, n_cars):
+    """List trial t's cars for the robots after their moves: filed again
+    (`_func_file_cars`) where a car changed car cell (and at step 0, whose cells are -1);
+    else the slots keep their cars and only their positions change. The filing is a
+    function of the cars' cells alone, so both give the same `car_start`, `car_snap`
+    and `car_snap_id`; cars cross a cell edge seldom (a cell is wider than two ray
+    reaches, a car moves millimetres a step)."""
+    bins = w.ip[IP_CAR_BINS]
+    changed = 0
+    for c in range(n_cars):
+        bx, by = _func_bin(w.car_pos[t, c], w.fp[FP_CAR_BIN_INV], bins)
+        if bx * bins + by != w.car_cell[t, c]:
+            changed = 1
+    if changed == 1:
+        _func_file_cars(w, t, n_cars)
+    else:
+        for slot in range(n_cars):
+            w.car_snap[t, slot] = w.car_pos[t, w.car_snap_id[t, slot]]
 
 
 @ti.func

@@ -25,6 +25,10 @@ print(json.dumps({{t: table_hash(getattr(r, t)) for t in {TABLES!r}}}))
 """
 
 
+# Full runs only: tests/config/test_regimes.py covers the same in CI, comparing 30 configs
+# (every built-in algorithm, RN and Urban, both regimes) run under the tests' settings
+# with hashes `python -m tests.result_hashes` saved under Taichi's defaults.
+@pytest.mark.long
 @pytest.mark.slow
 def test_the_default_compile_gives_the_tests_tables(tmp_path):
     assert os.environ["TI_CFG_OPTIMIZATION"] == "0"

@@ -203,6 +203,7 @@ class Traffic(Feature):
         world.write("car_pos", pos)
         world.fill("car_stopped", 0)
         world.fill("car_near", 1)  # step 0: every car tests the robots
+        world.fill("car_cell", -1)  # no car cell yet: step 0 files every car
 
     def capture(self, world, batch, step: int) -> None:
         pos = world.read("car_pos", (batch.n_trials, self.config.layout.cars))

@@ -227,3 +227,42 @@ def test_a_layout_file_lists_its_own_nests(tmp_path):
     result = simulate(config, layouts=[layout])
     dropped = result.objects["dropped_nest"]
     assert set(dropped[dropped >= 0]) == {0, 1}
+
+
+def _filed(pos: np.ndarray, inv: float, bins: int):
+    """The cars at pos (C, 2) filed by car cell as `kernels/traffic._func_file_cars` files
+    them: (cell start per cell, slot order of the cars), stable by car index."""
+    cell = np.clip((pos * inv).astype(np.int32), 0, bins - 1) @ np.array([bins, 1])
+    order = np.argsort(cell, kind="stable")
+    start = np.searchsorted(cell[order], np.arange(bins * bins + 1))
+    return start, order
+
+
+@pytest.mark.slow
+def test_the_cars_list_the_robots_read_is_the_cars_filing_at_every_step():
+    """Cars are filed again only where one changed car cell (kernels/traffic.py
+    `_func_refile_cars`); at every stop the list equals a filing from scratch, and cars
+    did cross cells on the way."""
+    from opiga_ti.kernels import codes
+
+    config = SimConfig(env="urban", algorithm="crw", n_robots=10, n_trials=2, duration_s=40.0,
+                       layout=LayoutSpec(cars=12), schedule="fused")  # fmt: skip
+    batch, controller = prepare(config)
+    world, T, C = batch.world, config.n_trials, config.layout.cars
+    bins = int(world.read("ip")[codes.IP_CAR_BINS])
+    inv = float(world.read("fp")[codes.FP_CAR_BIN_INV])
+    crossings, cells_before = 0, None
+    for s0 in range(0, config.n_steps - 25, 25):
+        world.run_fused(s0, s0 + 25, T, config.n_robots, controller.kernel)
+        pos = world.read("car_pos", (T, C))
+        snap, ids = world.read("car_snap", (T, C)), world.read("car_snap_id", (T, C))
+        cells = world.read("car_cell", (T, C))
+        for t in range(T):
+            start, order = _filed(pos[t], inv, bins)
+            np.testing.assert_array_equal(world.read("car_start", (T,))[t, : len(start)], start)
+            np.testing.assert_array_equal(ids[t], order)
+            np.testing.assert_array_equal(snap[t], pos[t][order])
+        if cells_before is not None:
+            crossings += int((cells != cells_before).sum())
+        cells_before = cells
+    assert crossings > 0

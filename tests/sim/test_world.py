@@ -141,7 +141,15 @@ def _same(a, b):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("algorithm", CONTROLLERS)
+@pytest.mark.parametrize(
+    "algorithm",
+    # Levy and the spiral plugin in full runs only: per-robot walkers as CRW is, whose
+    # kernels the two schedules call alike.
+    [
+        pytest.param(a, marks=pytest.mark.long) if a in ("levy", "spiral") else a
+        for a in CONTROLLERS
+    ],
+)
 def test_fused_and_per_step_schedules_agree(algorithm, spiral):
     config = small(algorithm=algorithm, n_robots=6, n_trials=3, duration_s=40.0)
     fused = simulate(config.replace(schedule="fused"))
