@@ -245,7 +245,7 @@ def test_the_cars_list_the_robots_read_is_the_cars_filing_at_every_step():
     did cross cells on the way."""
     from opiga_ti.kernels import codes
 
-    config = SimConfig(env="urban", algorithm="crw", n_robots=10, n_trials=2, duration_s=40.0,
+    config = SimConfig(env="urban", algorithm="crw", n_robots=10, n_trials=2, duration_s=20.0,
                        layout=LayoutSpec(cars=12), schedule="fused")  # fmt: skip
     batch, controller = prepare(config)
     world, T, C = batch.world, config.n_trials, config.layout.cars

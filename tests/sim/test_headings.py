@@ -39,9 +39,16 @@ def test_compass_headings_take_only_the_four_values(algorithm, spiral):
     assert _off_axis_deg(free.trace).max() > 10.0  # approach and homing steer straight
 
 
+# Full runs only: the compass rounds headings in the motion step both world kinds share,
+# which the grid-world tests above cover in CI.
 @pytest.mark.slow
 @pytest.mark.parametrize(
-    "algorithm", ["opiga", pytest.param("levy", marks=LONG), pytest.param("las", marks=LONG)]
+    "algorithm",
+    [
+        pytest.param("opiga", marks=LONG),
+        pytest.param("levy", marks=LONG),
+        pytest.param("las", marks=LONG),
+    ],
 )
 def test_compass_headings_in_cell_list_worlds_with_the_per_step_schedule(algorithm):
     config = small(
