@@ -52,7 +52,7 @@ class FieldCopier:
     def shape(self, name: str, lead: tuple = ()) -> tuple:
         """The shape of `read(name, lead)`."""
         shape, width = self._info[name][:2]
-        return _block(name, shape, lead) + ((width,) if width > 1 else ())
+        return _with_width(_block(name, shape, lead), width)
 
     def read(self, name: str, lead: tuple = ()) -> np.ndarray:
         """A new array of field `name`, or of its block ``[:lead[0], :lead[1], ...]`` (the
@@ -61,14 +61,14 @@ class FieldCopier:
         block = _block(name, shape, lead)
         out = np.empty(_flat_shape(block, width), dtype)
         self._kernels.copy(group, k, *_dims(block), out, True)
-        return out.reshape(block + ((width,) if width > 1 else ()))
+        return out.reshape(_with_width(block, width))
 
     def write(self, name: str, values, lead: tuple = ()) -> None:
         """Write `values` (the shape `read(name, lead)` gives) into field `name`; the
         rest of the field keeps its contents."""
         shape, width, dtype, group, k = self._info[name]
         block = _block(name, shape, lead)
-        want = block + ((width,) if width > 1 else ())
+        want = _with_width(block, width)
         values = np.asarray(values, dtype=dtype)
         if values.shape != want:
             raise ValueError(f"field {name!r}: values of shape {values.shape}, not {want}")
@@ -139,6 +139,12 @@ def _block(name: str, shape: tuple, lead: tuple) -> tuple:
     if not fits:
         raise ValueError(f"field {name!r} of shape {shape} has no block {lead}")
     return lead + shape[len(lead) :]
+
+
+def _with_width(block: tuple, width: int) -> tuple:
+    """The numpy shape of a block of a field: vector fields add their components as a
+    last axis."""
+    return block + ((width,) if width > 1 else ())
 
 
 def _dims(block: tuple) -> tuple:
