@@ -153,17 +153,23 @@ def _func_refile_cars(w: ti.template(), t, n_cars):
     function of the cars' cells alone, so both give the same `car_start`, `car_snap`
     and `car_snap_id`; cars cross a cell edge seldom (a cell is wider than two ray
     reaches, a car moves millimetres a step)."""
-    bins = w.ip[IP_CAR_BINS]
     changed = 0
     for c in range(n_cars):
-        bx, by = _func_bin(w.car_pos[t, c], w.fp[FP_CAR_BIN_INV], bins)
-        if bx * bins + by != w.car_cell[t, c]:
+        if _func_car_cell(w, t, c) != w.car_cell[t, c]:
             changed = 1
     if changed == 1:
         _func_file_cars(w, t, n_cars)
     else:
         for slot in range(n_cars):
             w.car_snap[t, slot] = w.car_pos[t, w.car_snap_id[t, slot]]
+
+
+@ti.func
+def _func_car_cell(w: ti.template(), t, c):
+    """The car cell (bx * bins + by) car c of trial t stands in now."""
+    bins = w.ip[IP_CAR_BINS]
+    bx, by = _func_bin(w.car_pos[t, c], w.fp[FP_CAR_BIN_INV], bins)
+    return bx * bins + by
 
 
 @ti.func
@@ -175,8 +181,7 @@ def _func_file_cars(w: ti.template(), t, n_cars):
     for k in range(n_cells + 1):
         w.car_start[t, k] = 0
     for c in range(n_cars):
-        bx, by = _func_bin(w.car_pos[t, c], w.fp[FP_CAR_BIN_INV], bins)
-        cell = bx * bins + by
+        cell = _func_car_cell(w, t, c)
         w.car_cell[t, c] = cell
         w.car_start[t, cell + 1] = w.car_start[t, cell + 1] + 1
     for k in range(n_cells):

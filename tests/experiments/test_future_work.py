@@ -257,9 +257,10 @@ def test_the_cars_list_the_robots_read_is_the_cars_filing_at_every_step():
         pos = world.read("car_pos", (T, C))
         snap, ids = world.read("car_snap", (T, C)), world.read("car_snap_id", (T, C))
         cells = world.read("car_cell", (T, C))
+        starts = world.read("car_start", (T,))
         for t in range(T):
             start, order = _filed(pos[t], inv, bins)
-            np.testing.assert_array_equal(world.read("car_start", (T,))[t, : len(start)], start)
+            np.testing.assert_array_equal(starts[t, : len(start)], start)
             np.testing.assert_array_equal(ids[t], order)
             np.testing.assert_array_equal(snap[t], pos[t][order])
         if cells_before is not None:
